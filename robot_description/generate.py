@@ -1,0 +1,289 @@
+"""Generate the PC1012 excavator description: ``excavator.urdf`` and ``joint_limits.yaml``.
+
+Run ``python robot_description/generate.py`` to rewrite both files, or with
+``--check`` to print the workspace figures against the paper's Table 1 and the
+gravity torques behind the effort limits. Every number and its source is in
+``robot_description/README.md``; this script is the single place they live.
+
+Conventions: the arm moves in the x–z plane of ``base_link`` (x forward, z up,
+origin on the ground under the swing centre). Joint axes are ``0 -1 0`` so a
+positive joint angle turns the link's x axis towards +z (raises it). Each link's
+x axis points from its joint to the next joint (the "chord").
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+G = 9.81
+
+# Geometry (m): boom pivot in the base frame and the chord lengths of the links.
+BOOM_PIVOT = (0.10, 0.70)
+LENGTHS = {"boom": 1.40, "arm": 0.80, "bucket": 0.42}
+# Joint position limits (degrees), chosen with the lengths to match Table 1.
+POSITION_LIMITS_DEG = {"boom": (-50.0, 55.0), "arm": (-150.0, -30.0), "bucket": (-165.0, 25.0)}
+
+# Table 2: mass (kg), I_zz about the centroid (kg m^2), centroid distance (m) and
+# angle (deg) from the joint, measured from the link chord (sign: + towards the
+# link's +z: the boom and arm bend upwards, the bucket shell bulges to its +z side).
+INERTIALS = {
+    "boom": (42.0, 23.2956123962, 0.7133807774, +19.42),
+    "arm": (22.0, 10.4469904262, 0.3100088159, +6.02),
+    "bucket": (15.0, 4.9048047417, 0.2117531224, +38.38),
+}
+# Table 3 limits.
+VELOCITY = {"boom": 0.488, "arm": 0.611, "bucket": 0.523}  # rad/s
+ACCELERATION = {"boom": 0.174, "arm": 0.262, "bucket": 0.207}  # rad/s^2
+JERK = {"boom": 0.174, "arm": 0.174, "bucket": 0.174}  # rad/s^3
+# Table 3 torques: too small to hold the arm up, so they bound the dynamic torque
+# tau - g when gravity is compensated (the paper preset), not the URDF effort.
+DYNAMIC_EFFORT = {"boom": 105.0, "arm": 95.0, "bucket": 78.0}  # N m
+# Effort limits (N m) sized to hold the rated load at full reach with gravity included:
+# see --check for the static torques they cover (margin >= 1.5, rounded up to 50 N m).
+RATED_PAYLOAD_KG = 88.2
+EFFORT_MARGIN = 1.5
+# Where the payload's point mass acts, in the bucket frame (m): inside the shell.
+PAYLOAD_POINT = (0.22, 0.10)
+
+LINKS = ("boom", "arm", "bucket")
+
+
+def centroid(link: str) -> tuple[float, float]:
+    """Centroid (x, z) of ``link`` in its own frame (m)."""
+    _, _, r, ang = INERTIALS[link]
+    a = math.radians(ang)
+    return r * math.cos(a), r * math.sin(a)
+
+
+def _planar_tip(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Bucket joint and tip positions for joint angles q (..., 3): (wx, wz, tx, tz)."""
+    f1 = q[..., 0]
+    f2 = f1 + q[..., 1]
+    f3 = f2 + q[..., 2]
+    wx = BOOM_PIVOT[0] + LENGTHS["boom"] * np.cos(f1) + LENGTHS["arm"] * np.cos(f2)
+    wz = BOOM_PIVOT[1] + LENGTHS["boom"] * np.sin(f1) + LENGTHS["arm"] * np.sin(f2)
+    return wx, wz, wx + LENGTHS["bucket"] * np.cos(f3), wz + LENGTHS["bucket"] * np.sin(f3)
+
+
+def _joint_grid(n: int) -> np.ndarray:
+    axes = [np.radians(np.linspace(*POSITION_LIMITS_DEG[k], n)) for k in LINKS]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+
+
+def workspace_figures(n: int = 90) -> dict[str, float]:
+    """Table 1 workspace figures of the model (m), by dense sampling of the joint box.
+
+    - depth: lowest tip position below ground;
+    - height: highest tip position;
+    - radius: farthest forward reach of the tip at ground level (|z| < 2 cm);
+    - unloading: highest bucket-joint position less the bucket length (teeth
+      hanging straight down from the highest hinge position).
+    """
+    q = _joint_grid(n)
+    _, _, tx, tz = _planar_tip(q)
+    ground = np.abs(tz) < 0.02
+    wz = _planar_tip(q)[1]
+    return {
+        "depth": float(-tz.min()),
+        "height": float(tz.max()),
+        "radius": float(tx[ground].max()),
+        "unloading": float(wz.max() - LENGTHS["bucket"]),
+    }
+
+
+def static_torques(payload_kg: float, n: int = 40) -> np.ndarray:
+    """Largest static gravity torque per joint over the joint box (N m), shape (3,)."""
+    q = _joint_grid(n).reshape(-1, 3)
+    phi = np.cumsum(q, axis=1)  # absolute link angles
+    # x position of every mass relative to each joint: torque = sum m g dx.
+    joints_x = np.zeros((len(q), 3))
+    masses = []  # (mass, x position)
+    x = np.full(len(q), BOOM_PIVOT[0])
+    for i, link in enumerate(LINKS):
+        joints_x[:, i] = x
+        cx, cz = centroid(link)
+        c, s = np.cos(phi[:, i]), np.sin(phi[:, i])
+        masses.append((INERTIALS[link][0], x + c * cx - s * cz))
+        if link == "bucket":
+            px, pz = PAYLOAD_POINT
+            masses.append((payload_kg, x + c * px - s * pz))
+        x = x + c * LENGTHS[link]
+    tau = np.zeros((len(q), 3))
+    for i in range(3):
+        for k, (m, mx) in enumerate(masses):
+            if k >= i:  # masses outboard of joint i (the list is in chain order)
+                tau[:, i] += m * G * (mx - joints_x[:, i])
+    return np.abs(tau).max(axis=0)
+
+
+def effort_limits() -> dict[str, float]:
+    """Effort limit per joint (N m): margin x static torque at rated payload, rounded up."""
+    tau = static_torques(RATED_PAYLOAD_KG)
+    return {k: float(50 * math.ceil(EFFORT_MARGIN * t / 50)) for k, t in zip(LINKS, tau)}
+
+
+# ----------------------------------------------------------------------------- URDF text
+
+
+def _box(size, xyz, pitch=0.0, material="yellow"):
+    return (
+        f'    <visual>\n      <origin xyz="{xyz[0]:.4f} {xyz[1]:.4f} {xyz[2]:.4f}" rpy="0 {pitch:.4f} 0"/>\n'
+        f'      <geometry><box size="{size[0]:.4f} {size[1]:.4f} {size[2]:.4f}"/></geometry>\n'
+        f'      <material name="{material}"/>\n    </visual>\n'
+    )
+
+
+def _cyl(radius, length, xyz, rpy=(math.pi / 2, 0, 0), material="dark"):
+    return (
+        f'    <visual>\n      <origin xyz="{xyz[0]:.4f} {xyz[1]:.4f} {xyz[2]:.4f}" rpy="{rpy[0]:.4f} {rpy[1]:.4f} {rpy[2]:.4f}"/>\n'
+        f'      <geometry><cylinder radius="{radius:.4f}" length="{length:.4f}"/></geometry>\n'
+        f'      <material name="{material}"/>\n    </visual>\n'
+    )
+
+
+def _bar(p0, p1, width, depth, material="yellow"):
+    """A box from planar point p0 to p1 (x, z) in the link frame."""
+    dx, dz = p1[0] - p0[0], p1[1] - p0[1]
+    length = math.hypot(dx, dz)
+    pitch = -math.atan2(dz, dx)  # rotation about +y turns x towards -z
+    mid = ((p0[0] + p1[0]) / 2, 0.0, (p0[1] + p1[1]) / 2)
+    return _box((length, width, depth), mid, pitch, material)
+
+
+def _inertial(link: str, payload: bool = False) -> str:
+    m, izz, _, _ = INERTIALS[link]
+    cx, cz = centroid(link)
+    # In-plane inertia is Table 2's I_zz (our y axis); the out-of-plane ones only
+    # matter for swing, which this arm does not have: a thin-plate estimate.
+    return (
+        f'    <inertial>\n      <origin xyz="{cx:.10f} 0 {cz:.10f}" rpy="0 0 0"/>\n'
+        f'      <mass value="{m}"/>\n'
+        f'      <inertia ixx="{0.1 * izz:.10f}" ixy="0" ixz="0" iyy="{izz:.10f}" iyz="0" izz="{0.9 * izz:.10f}"/>\n'
+        f"    </inertial>\n"
+    )
+
+
+def _revolute(name, parent, child, xyz, lower, upper, velocity, effort):
+    return (
+        f'  <joint name="{name}" type="revolute">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+        f'    <origin xyz="{xyz[0]:.4f} 0 {xyz[1]:.4f}" rpy="0 0 0"/>\n    <axis xyz="0 -1 0"/>\n'
+        f'    <limit lower="{math.radians(lower):.6f}" upper="{math.radians(upper):.6f}" '
+        f'velocity="{velocity}" effort="{effort}"/>\n  </joint>\n'
+    )
+
+
+def _fixed(name, parent, child, xyz):
+    return (
+        f'  <joint name="{name}" type="fixed">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+        f'    <origin xyz="{xyz[0]:.4f} 0 {xyz[1]:.4f}" rpy="0 0 0"/>\n  </joint>\n'
+    )
+
+
+def urdf_text() -> str:
+    """The URDF document as a string."""
+    eff = effort_limits()
+    L1, L2, L3 = (LENGTHS[k] for k in LINKS)
+    base = (
+        _box((1.30, 0.22, 0.28), (0.0, 0.39, 0.14), material="dark")
+        + _box((1.30, 0.22, 0.28), (0.0, -0.39, 0.14), material="dark")
+        + _cyl(0.14, 0.22, (0.51, 0.39, 0.14))
+        + _cyl(0.14, 0.22, (-0.51, 0.39, 0.14))
+        + _cyl(0.14, 0.22, (0.51, -0.39, 0.14))
+        + _cyl(0.14, 0.22, (-0.51, -0.39, 0.14))
+        + _box((0.80, 0.60, 0.12), (0.0, 0.0, 0.26), material="grey")
+        + _cyl(0.35, 0.06, (0.0, 0.0, 0.33), rpy=(0, 0, 0), material="grey")
+    )
+    cab = (
+        _box((1.00, 0.95, 0.20), (-0.15, 0.0, 0.46), material="yellow")
+        + _box((0.30, 0.95, 0.38), (-0.52, 0.0, 0.55), material="grey")  # counterweight
+        + _box((0.55, 0.55, 0.80), (-0.05, 0.18, 0.95), material="yellow")  # cabin
+        + _box((0.50, 0.50, 0.55), (0.0, 0.18, 0.95), material="glass")
+        + _box((0.25, 0.30, 0.25), (0.10, 0.0, 0.65), material="yellow")  # boom foot
+    )
+    boom = _bar((0.0, 0.0), (0.55 * L1, 0.30), 0.14, 0.16) + _bar((0.55 * L1, 0.30), (L1, 0.0), 0.14, 0.14)
+    boom += _cyl(0.06, 0.18, (0.0, 0.0, 0.0)) + _cyl(0.05, 0.16, (L1, 0.0, 0.0))
+    arm = _bar((-0.12, 0.06), (L2, 0.0), 0.12, 0.12) + _cyl(0.045, 0.14, (L2, 0.0, 0.0))
+    bucket = (
+        _bar((0.0, 0.0), (0.10, 0.20), 0.40, 0.03, "dark")  # back
+        + _bar((0.10, 0.20), (0.34, 0.16), 0.40, 0.03, "dark")  # floor
+        + _bar((0.34, 0.16), (L3, 0.0), 0.40, 0.03, "dark")  # lip
+        + _box((0.30, 0.02, 0.18), (0.20, 0.20, 0.09), material="dark")  # side plates
+        + _box((0.30, 0.02, 0.18), (0.20, -0.20, 0.09), material="dark")
+        + _box((0.05, 0.38, 0.03), (L3, 0.0, 0.0), material="grey")  # teeth
+    )
+    materials = (
+        '  <material name="yellow"><color rgba="0.95 0.72 0.10 1"/></material>\n'
+        '  <material name="dark"><color rgba="0.20 0.20 0.22 1"/></material>\n'
+        '  <material name="grey"><color rgba="0.45 0.45 0.48 1"/></material>\n'
+        '  <material name="glass"><color rgba="0.55 0.75 0.90 0.6"/></material>\n'
+    )
+    parts = [
+        '<?xml version="1.0"?>\n',
+        "<!-- Generated by robot_description/generate.py; edit that script, not this file. -->\n",
+        '<robot name="pc1012_excavator">\n',
+        materials,
+        '  <link name="base_link">\n' + base + "  </link>\n",
+        '  <link name="cab">\n' + cab + "  </link>\n",
+        '  <link name="boom">\n' + _inertial("boom") + boom + "  </link>\n",
+        '  <link name="arm">\n' + _inertial("arm") + arm + "  </link>\n",
+        '  <link name="bucket">\n' + _inertial("bucket") + bucket + "  </link>\n",
+        '  <link name="bucket_tip"/>\n',
+        '  <link name="payload_point"/>\n',
+        _fixed("cab_joint", "base_link", "cab", (0.0, 0.0)),
+        _revolute("boom_joint", "cab", "boom", BOOM_PIVOT, *POSITION_LIMITS_DEG["boom"], VELOCITY["boom"], eff["boom"]),
+        _revolute("arm_joint", "boom", "arm", (L1, 0.0), *POSITION_LIMITS_DEG["arm"], VELOCITY["arm"], eff["arm"]),
+        _revolute(
+            "bucket_joint", "arm", "bucket", (L2, 0.0), *POSITION_LIMITS_DEG["bucket"], VELOCITY["bucket"], eff["bucket"]
+        ),
+        _fixed("bucket_tip_joint", "bucket", "bucket_tip", (L3, 0.0)),
+        _fixed("payload_point_joint", "bucket", "payload_point", PAYLOAD_POINT),
+        "</robot>\n",
+    ]
+    return "".join(parts)
+
+
+def joint_limits_text() -> str:
+    """joint_limits.yaml in the ROS/MoveIt convention (Table 3 accelerations and jerks)."""
+    lines = [
+        "# Generated by robot_description/generate.py (Table 3 of the source paper).",
+        "# Limits that URDF cannot hold, in the ROS/MoveIt joint_limits convention.",
+        "# max_dynamic_effort (N m) is this project's addition: the bound on tau - g",
+        "# used when gravity is compensated (Table 3's torques).",
+        "joint_limits:",
+    ]
+    for k in LINKS:
+        lines += [
+            f"  {k}_joint:",
+            "    has_acceleration_limits: true",
+            f"    max_acceleration: {ACCELERATION[k]}",
+            "    has_jerk_limits: true",
+            f"    max_jerk: {JERK[k]}",
+            f"    max_dynamic_effort: {DYNAMIC_EFFORT[k]}",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="print workspace and torque figures only")
+    args = parser.parse_args()
+    if args.check:
+        paper = {"depth": 1.6, "height": 2.5, "radius": 2.55, "unloading": 1.75}
+        for k, v in workspace_figures().items():
+            print(f"{k:10s} model {v:.3f} m  paper {paper[k]:.3f} m  error {100 * (v / paper[k] - 1):+.1f} %")
+        for k, t0, t in zip(LINKS, static_torques(0.0), static_torques(RATED_PAYLOAD_KG)):
+            print(f"{k:7s} static torque empty {t0:6.1f} N m, with {RATED_PAYLOAD_KG} kg {t:6.1f} N m")
+        print("effort limits", effort_limits())
+        return
+    (HERE / "excavator.urdf").write_text(urdf_text())
+    (HERE / "joint_limits.yaml").write_text(joint_limits_text())
+    print("wrote", HERE / "excavator.urdf", "and", HERE / "joint_limits.yaml")
+
+
+if __name__ == "__main__":
+    main()

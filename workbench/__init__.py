@@ -1,0 +1,1 @@
+"""excavator-workbench: time–energy optimal, jerk-limited excavator trajectories."""

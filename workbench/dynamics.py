@@ -1,0 +1,139 @@
+"""Vectorised inverse dynamics of the arm and the path dynamics m(s), c(s), g(s).
+
+:class:`ArmDynamics` is recursive Newton–Euler over the URDF's inertials, with
+the payload as a point mass at ``payload_point`` merged into the bucket link.
+Anything with the same ``inverse_dynamics(q, qd, qdd)`` signature can stand in
+for it (the tests use an energy-based formulation).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from workbench.kinematics import axis_rotation
+from workbench.robot import Link, RobotModel
+
+Gravity = Literal["included", "compensated"]
+
+
+class InverseDynamics(Protocol):
+    def inverse_dynamics(
+        self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], qdd: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """Joint torques (K, n) in N·m for positions, velocities, accelerations (K, n)."""
+        ...
+
+
+def with_point_mass(link: Link, mass: float, point: npt.NDArray[np.float64]) -> Link:
+    """``link`` with a point mass (kg) rigidly attached at ``point`` (3,) in its frame."""
+    if mass == 0.0:
+        return link
+    total = link.mass + mass
+    com = (link.mass * link.com + mass * point) / total
+
+    def shift(m: float, d: np.ndarray) -> np.ndarray:  # parallel-axis term
+        return m * (d @ d * np.eye(3) - np.outer(d, d))
+
+    inertia = link.inertia + shift(link.mass, link.com - com) + shift(mass, point - com)
+    return Link(link.name, link.origin_rotation, link.origin_translation, link.axis, total, com, inertia)
+
+
+@dataclass(frozen=True)
+class ArmDynamics:
+    """Recursive Newton–Euler inverse dynamics of the arm with a payload.
+
+    Attributes:
+        robot: the arm.
+        payload_kg: point mass at ``payload_point`` (kg).
+        with_gravity: False drops gravity (then ID(q, 0, 0) = 0).
+    """
+
+    robot: RobotModel
+    payload_kg: float = 0.0
+    with_gravity: bool = True
+
+    def links(self) -> tuple[Link, ...]:
+        *rest, bucket = self.robot.links
+        return (*rest, with_point_mass(bucket, self.payload_kg, self.robot.payload_point))
+
+    def inverse_dynamics(
+        self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], qdd: npt.NDArray[np.float64]
+    ) -> npt.NDArray[np.float64]:
+        """Joint torques τ (K, n) in N·m for q, q̇, q̈ of shape (K, n) (rad, rad/s, rad/s²)."""
+        q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
+        k = len(q)
+        links = self.links()
+        g_first = self.robot.base_to_first[:3, :3].T @ self.robot.gravity
+        omega = np.zeros((k, 3))
+        alpha = np.zeros((k, 3))
+        # Base acceleration −g stands in for gravity acting on every link.
+        acc = np.broadcast_to(-g_first if self.with_gravity else np.zeros(3), (k, 3))
+        rots, forces, moments = [], [], []
+        for i, link in enumerate(links):
+            rot = link.origin_rotation @ axis_rotation(link.axis, q[:, i])  # parent ← child
+            rt = np.swapaxes(rot, 1, 2)
+            p = link.origin_translation
+            acc = np.einsum("kij,kj->ki", rt, acc + np.cross(alpha, p) + np.cross(omega, np.cross(omega, p)))
+            w_parent = np.einsum("kij,kj->ki", rt, omega)
+            omega = w_parent + qd[:, i, None] * link.axis
+            alpha = (
+                np.einsum("kij,kj->ki", rt, alpha)
+                + qdd[:, i, None] * link.axis
+                + np.cross(w_parent, qd[:, i, None] * link.axis)
+            )
+            a_com = acc + np.cross(alpha, link.com) + np.cross(omega, np.cross(omega, link.com))
+            i_w = omega @ link.inertia.T
+            rots.append(rot)
+            forces.append(link.mass * a_com)
+            moments.append(alpha @ link.inertia.T + np.cross(omega, i_w))
+        tau = np.zeros((k, len(links)))
+        f_child = np.zeros((k, 3))
+        n_child = np.zeros((k, 3))
+        for i in reversed(range(len(links))):
+            link = links[i]
+            if i + 1 < len(links):
+                r_next, p_next = rots[i + 1], links[i + 1].origin_translation
+                f_next = np.einsum("kij,kj->ki", r_next, f_child)
+                n_next = np.einsum("kij,kj->ki", r_next, n_child) + np.cross(p_next, f_next)
+            else:
+                f_next = n_next = np.zeros((k, 3))
+            f_child = forces[i] + f_next
+            n_child = moments[i] + n_next + np.cross(link.com, forces[i])
+            tau[:, i] = n_child @ link.axis
+        return tau
+
+
+@dataclass(frozen=True)
+class PathDynamics:
+    """Dynamics along the path, ``τ(s) = m(s) s̈ + c(s) ṡ² + g(s)`` (eq. 5).
+
+    Attributes:
+        s: (K,) path parameter of each row.
+        m: (K, n) M(q) q' (N·m per unit s̈).
+        c: (K, n) M(q) q'' + C(q, q') q' (N·m per unit ṡ²).
+        g: (K, n) G(q) (N·m).
+    """
+
+    s: npt.NDArray[np.float64]
+    m: npt.NDArray[np.float64]
+    c: npt.NDArray[np.float64]
+    g: npt.NDArray[np.float64]
+
+
+def path_dynamics(
+    dynamics: InverseDynamics,
+    s: npt.NDArray[np.float64],
+    q: npt.NDArray[np.float64],
+    dq: npt.NDArray[np.float64],
+    ddq: npt.NDArray[np.float64],
+) -> PathDynamics:
+    """m, c, g at path points from three inverse-dynamics calls (q, q', q'' are (K, n))."""
+    zero = np.zeros_like(q)
+    g = dynamics.inverse_dynamics(q, zero, zero)
+    m = dynamics.inverse_dynamics(q, zero, dq) - g
+    c = dynamics.inverse_dynamics(q, dq, ddq) - g
+    return PathDynamics(s=np.asarray(s, float), m=m, c=c, g=g)

@@ -1,0 +1,188 @@
+"""Forward kinematics of the chain and bucket-tip inverse kinematics.
+
+Task coordinates are ``(x, z, pitch)``: the bucket-tip position in the arm's
+plane of ``base_link`` (x forward, z up, metres) and the bucket pitch, the
+angle of the bucket's x axis (joint → teeth) above the horizontal (radians).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from workbench.robot import RobotDescriptionError, RobotModel
+
+
+def axis_rotation(axis: npt.NDArray[np.float64], angle: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Rotation matrices about a unit ``axis`` (3,) by ``angle`` (K,): shape (K, 3, 3)."""
+    angle = np.asarray(angle, float)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations (K, n, 3, 3) and origins (K, n, 3) of every moving link for q (K, n)."""
+    q = np.atleast_2d(np.asarray(q, float))
+    k = len(q)
+    rot = np.broadcast_to(robot.base_to_first[:3, :3], (k, 3, 3))
+    pos = np.broadcast_to(robot.base_to_first[:3, 3], (k, 3))
+    rots, poss = [], []
+    for i, link in enumerate(robot.links):
+        pos = pos + rot @ link.origin_translation
+        rot = rot @ link.origin_rotation @ axis_rotation(link.axis, q[:, i])
+        rots.append(rot)
+        poss.append(pos)
+    return np.stack(rots, axis=1), np.stack(poss, axis=1)
+
+
+def bucket_point(robot: RobotModel, q: npt.NDArray[np.float64], point: npt.NDArray[np.float64]) -> np.ndarray:
+    """World position (K, 3) of a point (3,) fixed in the bucket frame, for q (K, n)."""
+    rots, poss = link_frames(robot, q)
+    return poss[:, -1] + rots[:, -1] @ point
+
+
+def tip_pose(robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Bucket-tip task coordinates ``(x, z, pitch)`` for q (K, n): shape (K, 3)."""
+    rots, poss = link_frames(robot, q)
+    tip = poss[:, -1] + rots[:, -1] @ robot.tip
+    pitch = np.arctan2(rots[:, -1, 2, 0], rots[:, -1, 0, 0])
+    return np.stack([tip[:, 0], tip[:, 2], pitch], axis=1)
+
+
+@dataclass(frozen=True)
+class PlanarArm:
+    """The chain reduced to the arm's plane, as the analytic IK needs it.
+
+    Absolute link angles are ``φ0 = θ0 + σ0 q0``, ``φi = φ(i-1) + βi + σi qi``;
+    the tip is ``p0 + Σ R(φi) vi``.
+
+    Attributes:
+        pivot: (2,) boom pivot (x, z) in the base frame (m).
+        theta0: planar angle of the boom frame at q = 0 (rad).
+        offsets: (3,) βi, planar angle of each joint origin (β0 = 0) (rad).
+        signs: (3,) σi, +1 where the axis is 0 -1 0, −1 where it is 0 1 0.
+        vectors: (3, 2) planar vector from each joint to the next joint or the tip (m).
+    """
+
+    pivot: npt.NDArray[np.float64]
+    theta0: float
+    offsets: npt.NDArray[np.float64]
+    signs: npt.NDArray[np.float64]
+    vectors: npt.NDArray[np.float64]
+
+    @classmethod
+    def from_robot(cls, robot: RobotModel) -> PlanarArm:
+        def planar_angle(r: np.ndarray) -> float:
+            if not np.allclose([r[1, 0], r[0, 1], r[1, 2], r[2, 1], r[1, 1]], [0, 0, 0, 0, 1], atol=1e-9):
+                raise RobotDescriptionError("the arm must move in the x-z plane (rotations about y only)")
+            return float(np.arctan2(r[2, 0], r[0, 0]))
+
+        signs = []
+        for link in robot.links:
+            if not np.allclose(np.abs(link.axis), [0, 1, 0]):
+                raise RobotDescriptionError(f"joint axis of {link.name} must be ±y, is {link.axis}")
+            signs.append(-np.sign(link.axis[1]))
+        ends = [link.origin_translation for link in robot.links[1:]] + [robot.tip]
+        if any(abs(e[1]) > 1e-9 for e in ends):
+            raise RobotDescriptionError("joint origins and the tip must lie in the x-z plane")
+        offsets = [0.0] + [planar_angle(link.origin_rotation) for link in robot.links[1:]]
+        return cls(
+            pivot=robot.base_to_first[[0, 2], 3].copy(),
+            theta0=planar_angle(robot.base_to_first[:3, :3]),
+            offsets=np.array(offsets),
+            signs=np.array(signs),
+            vectors=np.array([[e[0], e[2]] for e in ends]),
+        )
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Inverse kinematics of K targets.
+
+    Attributes:
+        q: (K, 3) joint angles (rad), NaN where ``ok`` is False.
+        ok: (K,) target reachable within the joint position limits.
+        reasons: (K,) empty where ok, else why the target cannot be reached.
+    """
+
+    q: npt.NDArray[np.float64]
+    ok: npt.NDArray[np.bool_]
+    reasons: list[str]
+
+
+def _rot2(phi: np.ndarray, v: np.ndarray) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.stack([c * v[0] - s * v[1], s * v[0] + c * v[1]], axis=-1)
+
+
+def _wrap_into(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Shift angles by multiples of 2π so they land at or above the lower limit."""
+    centre = (lower + upper) / 2
+    return centre + (q - centre + np.pi) % (2 * np.pi) - np.pi
+
+
+def inverse_kinematics(robot: RobotModel, targets: npt.NDArray[np.float64], elbow: int | None = None) -> IKResult:
+    """Joint angles putting the bucket tip at ``targets`` (K, 3) of ``(x, z, pitch)``.
+
+    Args:
+        robot: the arm.
+        targets: (K, 3) task coordinates (m, m, rad).
+        elbow: branch of the boom–arm triangle, −1 (arm folded under the boom, the
+            excavator's usual pose) or +1; None tries −1 then +1 per target.
+
+    Returns:
+        An :class:`IKResult`; unreachable targets carry a reason naming the joint
+        and limit or the reach they need.
+    """
+    arm = PlanarArm.from_robot(robot)
+    targets = np.atleast_2d(np.asarray(targets, float))
+    lim = robot.limits
+    pitch = targets[:, 2]
+    wrist = targets[:, :2] - _rot2(pitch, arm.vectors[2])
+    r = wrist - arm.pivot
+    dist = np.hypot(r[:, 0], r[:, 1])
+    l1, l2 = np.linalg.norm(arm.vectors[:2], axis=1)
+    d0, d1 = np.arctan2(arm.vectors[:2, 1], arm.vectors[:2, 0])
+    cos_g = (dist**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    reach_ok = np.abs(cos_g) <= 1.0
+    branches = [elbow] if elbow is not None else [-1, 1]
+    best_q = np.full((len(targets), 3), np.nan)
+    best_ok = np.zeros(len(targets), bool)
+    reasons = [""] * len(targets)
+    for branch in branches:
+        gamma = branch * np.arccos(np.clip(cos_g, -1, 1))
+        psi1 = np.arctan2(r[:, 1], r[:, 0]) - np.arctan2(l2 * np.sin(gamma), l1 + l2 * np.cos(gamma))
+        phi0 = psi1 - d0
+        phi1 = psi1 + gamma - d1
+        q = np.stack(
+            [
+                (phi0 - arm.theta0) / arm.signs[0],
+                (phi1 - phi0 - arm.offsets[1]) / arm.signs[1],
+                (pitch - phi1 - arm.offsets[2]) / arm.signs[2],
+            ],
+            axis=1,
+        )
+        q = _wrap_into(q, lim.lower, lim.upper)
+        within = (q >= lim.lower - 1e-9) & (q <= lim.upper + 1e-9)
+        ok = reach_ok & within.all(axis=1)
+        take = ok & ~best_ok
+        best_q[take] = q[take]
+        best_ok |= ok
+        for k in np.flatnonzero(~best_ok & reach_ok):
+            if not reasons[k]:
+                j = int(np.flatnonzero(~within[k])[0])
+                reasons[k] = (
+                    f"needs {robot.joint_names[j]} = {np.degrees(q[k, j]):.1f}° outside "
+                    f"[{np.degrees(lim.lower[j]):.1f}°, {np.degrees(lim.upper[j]):.1f}°]"
+                )
+    for k in np.flatnonzero(~reach_ok):
+        reasons[k] = (
+            f"out of reach: the bucket joint would be {dist[k]:.3f} m from the boom pivot, "
+            f"the arm reaches {abs(l1 - l2):.3f}–{l1 + l2:.3f} m"
+        )
+    for k in np.flatnonzero(best_ok):
+        reasons[k] = ""
+    return IKResult(q=best_q, ok=best_ok, reasons=reasons)

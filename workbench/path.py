@@ -1,0 +1,139 @@
+"""Bucket waypoints → smooth Cartesian curve → IK on a dense set → joint path q(s).
+
+The Cartesian curve is a natural cubic spline through the waypoints in
+``(x, z, ρ·pitch)`` (ρ = bucket length, so a bucket turn counts like the tip
+distance it sweeps), re-parameterised by its arc length to ``s ∈ [0, 1]``.
+Inverse kinematics on ``DENSE_SAMPLES`` points of it gives the joint angles that
+a cubic spline ``q(s)`` interpolates, with q', q'', q''' from the spline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicSpline
+
+from workbench.kinematics import PlanarArm, inverse_kinematics
+from workbench.robot import RobotModel
+
+DENSE_SAMPLES = 2001
+
+
+class PathError(ValueError):
+    """A waypoint or a stretch of the path cannot be reached.
+
+    Attributes:
+        waypoint: 0-based index of the offending waypoint, or None.
+        segment: 0-based index of the offending segment (waypoint k → k+1), or None.
+    """
+
+    def __init__(self, message: str, waypoint: int | None = None, segment: int | None = None):
+        super().__init__(message)
+        self.waypoint = waypoint
+        self.segment = segment
+
+
+@dataclass(frozen=True)
+class CartesianPath:
+    """The bucket-tip curve ``(x, z, pitch)(s)`` for s ∈ [0, 1].
+
+    Attributes:
+        waypoints: (W, 3) the waypoints it passes through (m, m, rad).
+        waypoint_s: (W,) the path parameter at each waypoint.
+        spline: the curve as a function of the chord parameter u ∈ [0, 1].
+        u_of_s: (M,) chord parameter at ``s_dense``; s is arc length / total length.
+        s_dense: (M,) evenly spaced s.
+    """
+
+    waypoints: npt.NDArray[np.float64]
+    waypoint_s: npt.NDArray[np.float64]
+    spline: CubicSpline
+    u_of_s: npt.NDArray[np.float64]
+    s_dense: npt.NDArray[np.float64]
+
+    def __call__(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Task coordinates (K, 3) at path parameters s (K,)."""
+        u = np.interp(s, self.s_dense, self.u_of_s)
+        return self.spline(u)
+
+    def segment_of(self, s: float) -> int:
+        """Index k of the waypoint segment k → k+1 that contains s."""
+        return int(np.clip(np.searchsorted(self.waypoint_s, s, side="right") - 1, 0, len(self.waypoint_s) - 2))
+
+
+def cartesian_path(waypoints: npt.NDArray[np.float64], bucket_length: float, samples: int = 8001) -> CartesianPath:
+    """Smooth curve through ``waypoints`` (W, 3) with W ≥ 2, parameterised by arc length."""
+    wp = np.asarray(waypoints, float)
+    weight = np.array([1.0, 1.0, bucket_length])
+    chords = np.linalg.norm(np.diff(wp * weight, axis=0), axis=1)
+    if np.any(chords < 1e-6):
+        k = int(np.argmin(chords))
+        raise PathError(f"waypoints {k + 1} and {k + 2} coincide", waypoint=k + 1, segment=k)
+    u_knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
+    spline = CubicSpline(u_knots, wp, bc_type="natural")
+    u = np.linspace(0.0, 1.0, samples)
+    speed = np.linalg.norm(spline(u, 1) * weight, axis=1)
+    length = np.concatenate([[0.0], np.cumsum((speed[1:] + speed[:-1]) / 2 * np.diff(u))])
+    s_of_u = length / length[-1]
+    s_dense = np.linspace(0.0, 1.0, samples)
+    u_of_s = np.interp(s_dense, s_of_u, u)
+    return CartesianPath(wp, np.interp(u_knots, u, s_of_u), spline, u_of_s, s_dense)
+
+
+@dataclass(frozen=True)
+class JointPath:
+    """The joint path q(s), s ∈ [0, 1], as a cubic spline.
+
+    Attributes:
+        spline: q(s) interpolating IK solutions on an even s grid; outputs (…, n).
+        cartesian: the bucket-tip curve it reproduces.
+    """
+
+    spline: CubicSpline
+    cartesian: CartesianPath
+
+    def evaluate(self, s: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """q, q', q'', q''' at s (K,), each (K, n) (rad per unit s to the power of the order)."""
+        s = np.asarray(s, float)
+        return self.spline(s), self.spline(s, 1), self.spline(s, 2), self.spline(s, 3)
+
+
+def joint_path(robot: RobotModel, waypoints: npt.NDArray[np.float64], samples: int = DENSE_SAMPLES) -> JointPath:
+    """Joint path through the bucket waypoints (W, 3) of ``(x, z, pitch)``.
+
+    Raises:
+        PathError: naming the waypoint that is out of reach, or the segment that
+            leaves the workspace and where.
+    """
+    wp = np.asarray(waypoints, float)
+    if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) < 2:
+        raise PathError(f"need at least 2 waypoints of [x, z, pitch], got shape {wp.shape}")
+    if not np.all(np.isfinite(wp)):
+        raise PathError("waypoints must be finite numbers")
+    ik = inverse_kinematics(robot, wp)
+    for k in np.flatnonzero(~ik.ok):
+        x, z, p = wp[k]
+        raise PathError(
+            f"waypoint {k + 1} (x={x:.3f} m, z={z:.3f} m, pitch={p:.3f} rad) is unreachable: {ik.reasons[k]}",
+            waypoint=int(k),
+        )
+    bucket_length = float(np.linalg.norm(PlanarArm.from_robot(robot).vectors[2]))
+    curve = cartesian_path(wp, bucket_length)
+    s = np.linspace(0.0, 1.0, samples)
+    targets = curve(s)
+    # One elbow branch for the whole path, the one the first waypoint needs, so q(s) is continuous.
+    first = inverse_kinematics(robot, wp[:1], elbow=-1)
+    dense = inverse_kinematics(robot, targets, elbow=-1 if first.ok[0] else 1)
+    if not dense.ok.all():
+        k = int(np.flatnonzero(~dense.ok)[0])
+        seg = curve.segment_of(s[k])
+        x, z, p = targets[k]
+        raise PathError(
+            f"segment {seg + 1} (waypoint {seg + 1} → {seg + 2}) leaves the workspace at s={s[k]:.3f} "
+            f"(x={x:.3f} m, z={z:.3f} m, pitch={p:.3f} rad): {dense.reasons[k]}",
+            segment=seg,
+        )
+    q = np.unwrap(dense.q, axis=0)
+    return JointPath(spline=CubicSpline(s, q), cartesian=curve)

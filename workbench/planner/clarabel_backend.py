@@ -1,0 +1,130 @@
+"""The reference back end: the problem as one vectorised cvxpy SOCP, solved by Clarabel.
+
+Variables are the interior values of ``x = b/β`` and ``c ≤ √x`` (b⁰ = b^N = 0
+are substituted, which keeps Clarabel off the degenerate boundary cones). The
+objective ``Σ 2Δs [η₁ + (1−η₁)‖τⁿ/τ̄‖²] / (√bⁿ + √bⁿ⁺¹)`` becomes one rotated
+cone per segment, ``tₙ (cₙ + cₙ₊₁) ≥ η₁ + (1−η₁)‖τⁿ/τ̄‖²``, all segments in a
+single ``cp.SOC(..., axis=0)``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from workbench.limits import MidpointRows
+from workbench.planner.problem import JerkModel, PlanningProblem
+
+CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 200}
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """One convex solve.
+
+    Attributes:
+        b: (N+1,) ṡ² on the grid (1/s²), or None if the solver found no solution.
+        status: "optimal", "inaccurate", "infeasible" or "failed".
+        iterations: interior-point iterations.
+        seconds: wall time of build and solve.
+        message: the solver's own status text.
+    """
+
+    b: np.ndarray | None
+    status: str
+    iterations: int
+    seconds: float
+    message: str
+
+
+def _b_maps(n: int, ds: np.ndarray, beta: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Sparse maps from interior x (N−1,) to s̈ (N,) and mid ṡ² (N,)."""
+    embed = sp.vstack([sp.csr_matrix((1, n - 1)), sp.eye(n - 1), sp.csr_matrix((1, n - 1))])  # (N+1, N−1)
+    diff = sp.diags([-np.ones(n), np.ones(n)], [0, 1], shape=(n, n + 1))
+    mean = sp.diags([0.5 * np.ones(n), 0.5 * np.ones(n)], [0, 1], shape=(n, n + 1))
+    return sp.csr_matrix(sp.diags(beta / (2 * ds)) @ diff @ embed), sp.csr_matrix(beta * mean @ embed)
+
+
+def _row_matrix(rows: MidpointRows, to_a, to_mid, scale=None):
+    """(n·N, N−1) matrix and offset of the rows over their bounds, joint-major."""
+    scale = rows.bound if scale is None else scale
+    blocks = [
+        sp.diags(rows.a_coef[:, i] / scale[i]) @ to_a + sp.diags(rows.b_coef[:, i] / scale[i]) @ to_mid
+        for i in range(rows.a_coef.shape[1])
+    ]
+    return sp.csr_matrix(sp.vstack(blocks)), (rows.offset / scale).T.ravel()
+
+
+def solve(problem: PlanningProblem, jerk: JerkModel | None = None, b_scale: float | None = None) -> SolveResult:
+    """Solve the problem (with the given convex jerk rows, if any) with Clarabel."""
+    import cvxpy as cp  # only this back end needs cvxpy
+
+    start = time.perf_counter()
+    n = problem.n_segments
+    ds = problem.ds
+    finite = problem.velocity.b_max[np.isfinite(problem.velocity.b_max)]
+    beta = float(b_scale or (np.median(finite) if len(finite) else 1.0))
+    to_a, to_mid = _b_maps(n, ds, beta)
+    x = cp.Variable(n - 1, nonneg=True)
+    c = cp.Variable(n - 1, nonneg=True)
+    t = cp.Variable(n, nonneg=True)
+    c_full = cp.hstack([np.zeros(1), c, np.zeros(1)])
+    constraints = [
+        x <= np.minimum(problem.velocity.b_max[1:-1] / beta, 1e6),
+        cp.SOC(x + 1, cp.vstack([2 * c, x - 1]), axis=0),  # c² ≤ x
+    ]
+    acc_m, acc_o = _row_matrix(problem.acceleration, to_a, to_mid)
+    constraints += [cp.abs(acc_m @ x + acc_o) <= 1]
+    if problem.torque is not None:
+        tq_m, tq_o = _row_matrix(problem.torque, to_a, to_mid)
+        constraints += [cp.abs(tq_m @ x + tq_o) <= 1]
+    if jerk is not None:
+        rows = jerk.rows
+        limit = rows.bound * jerk.scale  # (N+1, n)
+        gap_ref = jerk.gap_ref
+        # Δq̈ over (j · gap_ref) per joint; the right side is the linearised gap over gap_ref.
+        diff = sp.diags([np.ones(n), -np.ones(n)], [0, -1], shape=(n + 1, n))
+        embed = sp.vstack([sp.csr_matrix((1, n - 1)), sp.eye(n - 1), sp.csr_matrix((1, n - 1))])
+        grad = sp.diags(1 / gap_ref) @ jerk.gradient @ (beta * embed)
+        rhs_const = 1 - (sp.diags(1 / gap_ref) @ jerk.gradient @ jerk.b_ref)
+        rhs = grad @ x + rhs_const
+        for i in range(rows.bound.shape[0]):
+            single = MidpointRows(
+                rows.acceleration.a_coef[:, i : i + 1],
+                rows.acceleration.b_coef[:, i : i + 1],
+                rows.acceleration.offset[:, i : i + 1],
+                np.ones(1),
+            )
+            m, o = _row_matrix(single, to_a, to_mid)
+            lhs = sp.diags(1 / (limit[:, i] * gap_ref)) @ diff
+            constraints += [cp.abs(sp.csr_matrix(lhs @ m) @ x + lhs @ np.asarray(o)) <= rhs]
+    eta = problem.eta
+    en_m, en_o = _row_matrix(problem.energy, to_a, to_mid, scale=problem.effort)
+    tau = cp.reshape(en_m @ x + en_o, (problem.effort.shape[0], n), order="C")
+    y = c_full[:-1] + c_full[1:]
+    cone_rows = [2 * np.sqrt(eta) * np.ones((1, n))] if eta > 0 else []
+    if eta < 1:
+        cone_rows.append(2 * np.sqrt(1 - eta) * tau)
+    cone_rows.append(cp.reshape(t - y, (1, n), order="C"))
+    constraints += [cp.SOC(t + y, cp.vstack(cone_rows), axis=0)]
+    objective = cp.Minimize((2 * ds / np.sqrt(beta)) @ t)
+    prob = cp.Problem(objective, constraints)
+    try:
+        prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
+    except cp.error.SolverError as exc:
+        return SolveResult(None, "failed", 0, time.perf_counter() - start, str(exc))
+    stats = prob.solver_stats
+    iterations = int(stats.num_iters or 0) if stats else 0
+    status = {
+        cp.OPTIMAL: "optimal",
+        cp.OPTIMAL_INACCURATE: "inaccurate",
+        cp.INFEASIBLE: "infeasible",
+        cp.INFEASIBLE_INACCURATE: "infeasible",
+    }.get(prob.status, "failed")
+    b = None
+    if status in ("optimal", "inaccurate") and x.value is not None:
+        b = beta * np.concatenate([[0.0], np.maximum(x.value, 0.0), [0.0]])
+    return SolveResult(b, status, iterations, time.perf_counter() - start, str(prob.status))

@@ -1,0 +1,286 @@
+"""The whole planning pipeline: request → path → dynamics → convex solves → verified trajectory.
+
+:func:`plan` never raises for bad input or solver trouble: it returns a
+:class:`PlanOutcome` whose ``status`` says what happened and ``message`` where.
+
+Jerk loop (``jerk_method = "scp"``): solve jerk-free, then repeatedly solve with
+the jerk rows linearised at the last solution (:class:`JerkModel`), each
+iterate feasible for the discrete jerk limit and the cost non-increasing, until
+the cost settles; then verify in the time domain. If verification finds a
+limit exceeded (the continuous trajectory between grid points can differ from
+the discrete rows), that limit is tightened by the excess and the loop goes on.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+
+from workbench.config import PlanRequest, RequestError
+from workbench.dynamics import ArmDynamics, path_dynamics
+from workbench.limits import JerkRows, MidpointRows, acceleration_rows, torque_rows, velocity_bound
+from workbench.path import JointPath, PathError, joint_path
+from workbench.planner.problem import JerkModel, PlanningProblem
+from workbench.robot import JointLimits, RobotModel
+from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
+from workbench.verify import Verification, verify
+
+SCP_TOLERANCE = 1e-4  # relative cost change that ends the jerk loop
+MAX_SOLVES = 30
+TIGHTEN_MARGIN = 0.998  # extra factor when a verified limit is tightened
+
+
+class PlanStatus(enum.Enum):
+    """How a plan ended; ``exit_code`` is what ``workbench plan`` returns."""
+
+    OK = "ok"
+    INVALID_INPUT = "invalid input"
+    UNREACHABLE = "unreachable"
+    INFEASIBLE = "infeasible"
+    SOLVER_INACCURATE = "solver inaccurate"
+    SOLVER_FAILED = "solver failed"
+    NOT_VERIFIED = "not verified"
+
+    @property
+    def exit_code(self) -> int:
+        if self is PlanStatus.OK:
+            return 0
+        if self in (PlanStatus.INVALID_INPUT, PlanStatus.UNREACHABLE, PlanStatus.INFEASIBLE):
+            return 2
+        return 1
+
+
+@dataclass(frozen=True)
+class SolverReport:
+    """What the solves cost (the ``solver`` block of a trajectory file)."""
+
+    backend: str
+    status: str
+    iterations: int
+    scp_iterations: int
+    plan_time_s: float
+    solves: int = 0
+    history: list[float] = field(default_factory=list)  # objective after each jerk pass
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """Result of :func:`plan`.
+
+    Attributes:
+        status: how it ended.
+        message: one line for the user; names the waypoint, joint, limit and where.
+        request: the request as planned.
+        limits: the limits the plan respects.
+        path: the joint path, once built.
+        problem: the convex problem, once built.
+        b: (N+1,) ṡ² on the grid of the last solution.
+        trajectory: the timed trajectory.
+        samples: the uniform-clock samples.
+        verification: the time-domain check of ``samples``.
+        solver: solve statistics.
+        time_s, energy: duration (s) and energy ∫Σ(τ/τ̄)² dt (s) of the plan.
+    """
+
+    status: PlanStatus
+    message: str
+    request: PlanRequest
+    limits: JointLimits | None = None
+    path: JointPath | None = None
+    problem: PlanningProblem | None = None
+    b: np.ndarray | None = None
+    trajectory: TimedTrajectory | None = None
+    samples: Samples | None = None
+    verification: Verification | None = None
+    solver: SolverReport | None = None
+    time_s: float = float("nan")
+    energy: float = float("nan")
+
+    @property
+    def ok(self) -> bool:
+        return self.status is PlanStatus.OK
+
+
+def build_problem(
+    robot: RobotModel, path: JointPath, request: PlanRequest, limits: JointLimits
+) -> tuple[PlanningProblem, ArmDynamics]:
+    """The convex problem of ``request`` on the path (grid of ``request.grid`` segments)."""
+    s = np.linspace(0.0, 1.0, request.grid + 1)
+    mid = (s[1:] + s[:-1]) / 2
+    _, dq, _, _ = path.evaluate(s)
+    q_m, dq_m, ddq_m, _ = path.evaluate(mid)
+    dynamics = ArmDynamics(robot, request.payload_kg)
+    dyn_mid = path_dynamics(dynamics, mid, q_m, dq_m, ddq_m)
+    acc = acceleration_rows(dq_m, ddq_m, limits.acceleration)
+    torque = torque_rows(dyn_mid, limits.effort, request.gravity)
+    problem = PlanningProblem(
+        s=s,
+        velocity=velocity_bound(dq, limits.velocity),
+        acceleration=acc,
+        torque=None if request.ignore_torque else torque,
+        energy=torque,
+        effort=limits.effort,
+        jerk=JerkRows(acc, limits.jerk) if request.jerk else None,
+        eta=request.eta,
+    )
+    return problem, dynamics
+
+
+def static_load_check(problem: PlanningProblem, request: PlanRequest, robot: RobotModel) -> str | None:
+    """Why the payload cannot be held at all (gravity alone beyond the effort limit), or None."""
+    if problem.torque is None or request.gravity != "included":
+        return None
+    ratio = np.abs(problem.torque.offset) / problem.torque.bound
+    n, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    if ratio[n, j] <= 1.0:
+        return None
+    s_mid = (problem.s[n] + problem.s[n + 1]) / 2
+    return (
+        f"payload {request.payload_kg:g} kg is too heavy: holding it needs {abs(problem.torque.offset[n, j]):.0f} N·m "
+        f"at {robot.joint_names[j]} (s={s_mid:.3f}), its effort limit is {problem.torque.bound[j]:.0f} N·m"
+    )
+
+
+def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> PlanningProblem:
+    """The problem with velocity, acceleration and torque bounds divided by the verified excess."""
+    changes = {}
+    over = {k: np.maximum(r, 1.0) / TIGHTEN_MARGIN for k, r in ratios.items()}
+    if np.any(ratios["velocity"] > 1):
+        # b_max is min_i (v_i/q_i')²: shrink it by the worst excess (conservative).
+        changes["velocity"] = replace(problem.velocity, b_max=problem.velocity.b_max / over["velocity"].max() ** 2)
+    if np.any(ratios["acceleration"] > 1):
+        acc = replace(problem.acceleration, bound=problem.acceleration.bound / over["acceleration"])
+        changes["acceleration"] = acc
+        if problem.jerk is not None:
+            changes["jerk"] = replace(problem.jerk, acceleration=acc)
+    if problem.torque is not None and np.any(ratios["effort"] > 1):
+        changes["torque"] = replace(problem.torque, bound=problem.torque.bound / over["effort"])
+    return replace(problem, **changes)
+
+
+def tightened_jerk_scale(
+    scale: np.ndarray, traj: TimedTrajectory, samples: Samples, ratio: np.ndarray
+) -> np.ndarray:
+    """Divide each jerk row's scale (N+1, n) by the time-domain excess seen while it applies.
+
+    Row r spans the time between the midpoints of segments r−1 and r; a sample's
+    excess is charged to its row and both neighbours (finite differences spread).
+    """
+    dt = np.diff(traj.grid_t)
+    mids = np.concatenate([[0.0], traj.grid_t[:-1] + dt / 2, [traj.duration]])
+    rows = np.clip(np.searchsorted(mids, samples.t) - 1, 0, len(scale) - 1)
+    excess = np.ones_like(scale)
+    for shift in (-1, 0, 1):
+        np.maximum.at(excess, np.clip(rows + shift, 0, len(scale) - 1), ratio)
+    return scale / (np.maximum(excess, 1.0) / TIGHTEN_MARGIN)
+
+
+def _backend(name: str):
+    if name == "clarabel":
+        from workbench.planner import clarabel_backend
+
+        return clarabel_backend.solve
+    raise RequestError(f"backend: unknown {name!r}, expected 'clarabel'")
+
+
+def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> PlanOutcome:
+    """Plan, time and verify ``request`` on ``robot``; see :class:`PlanOutcome`."""
+    start = time.perf_counter()
+    try:
+        request = request.validate()
+        solve = _backend(backend)
+    except RequestError as exc:
+        return PlanOutcome(PlanStatus.INVALID_INPUT, str(exc), request)
+    limits = request.joint_limits(robot.limits)
+    try:
+        path = joint_path(robot, np.array(request.waypoints))
+    except PathError as exc:
+        return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits)
+    problem, dynamics = build_problem(robot, path, request, limits)
+    base = PlanOutcome(PlanStatus.INFEASIBLE, "", request, limits, path, problem)
+    reason = static_load_check(problem, request, robot)
+    if reason:
+        return replace(base, message=reason)
+
+    stats = {"iterations": 0, "solves": 0, "scp": 0}
+    history: list[float] = []
+    last_status = "optimal"
+
+    def report() -> SolverReport:
+        return SolverReport(backend, last_status, stats["iterations"], stats["scp"], time.perf_counter() - start,
+                            stats["solves"], history)
+
+    def run(current: PlanningProblem, model: JerkModel | None) -> np.ndarray | PlanOutcome:
+        """One convex solve; an outcome (failure) if it found no solution."""
+        nonlocal last_status
+        result = solve(current, model)
+        stats["solves"] += 1
+        stats["iterations"] += result.iterations
+        last_status = result.status
+        if result.b is not None:
+            return result.b
+        if result.status == "infeasible":
+            msg = "no trajectory satisfies the limits along this path (the solver proved the problem infeasible)"
+            return replace(base, message=msg, solver=report())
+        return replace(base, status=PlanStatus.SOLVER_FAILED, message=f"solver failed: {result.message}",
+                       solver=report())
+
+    def converge(current: PlanningProblem, b: np.ndarray | None, scale: np.ndarray) -> np.ndarray | PlanOutcome:
+        """Jerk-free solve (if no b yet), then jerk passes until the cost settles."""
+        if b is None or current.jerk is None:
+            b = run(replace(current, jerk=None), None)
+            if current.jerk is None or isinstance(b, PlanOutcome):
+                return b
+        one_pass = request.jerk_method == "one-pass"
+        while stats["solves"] < MAX_SOLVES:
+            model = JerkModel.linearised(current.jerk, b, current.ds, scale, frozen=one_pass)
+            b = run(current, model)
+            if isinstance(b, PlanOutcome):
+                return b
+            stats["scp"] += 1
+            history.append(current.objective(b))
+            if one_pass or (len(history) >= 2 and history[-2] - history[-1] <= SCP_TOLERANCE * abs(history[-1])):
+                return b
+        return b
+
+    current = problem
+    scale = np.ones((problem.n_segments + 1, robot.dof))
+    b = None
+    while True:
+        b = converge(current, b, scale)
+        if isinstance(b, PlanOutcome):
+            return b
+        traj = timed_trajectory(path, problem.s, b, smooth=request.jerk)
+        samples = traj.sample(request.sample_rate_hz, dynamics)
+        ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian,
+                     check_torque=not request.ignore_torque, check_jerk=request.jerk)
+        if ver.passed or request.jerk_method == "one-pass" or stats["solves"] >= MAX_SOLVES:
+            break
+        # The continuous trajectory exceeded a limit somewhere: tighten there and solve again.
+        if request.jerk:
+            scale = tightened_jerk_scale(scale, traj, samples, ver.jerk_ratio)
+        current = tightened(current, ver.ratios)
+        history.append(float("nan"))  # marks a tightening
+
+    time_s, energy = traj.duration, samples_energy(samples, traj.duration, limits, request, dynamics)
+    out = replace(base, status=PlanStatus.OK, b=b, trajectory=traj, samples=samples, verification=ver, time_s=time_s, energy=energy,
+                  solver=report())
+    if not ver.passed:
+        return replace(out, status=PlanStatus.NOT_VERIFIED, message="verification failed: " + "; ".join(ver.failures()))
+    if last_status == "inaccurate":
+        return replace(out, message="verified (the solver reported reduced accuracy)")
+    return replace(out, message="verified")
+
+
+def samples_energy(samples: Samples, duration: float, limits: JointLimits, request: PlanRequest, dynamics: ArmDynamics) -> float:
+    """E = ∫ Σ (τ_i/τ̄_i)² dt of the sampled trajectory (trapezoid), τ − g when compensated (s)."""
+    tau = samples.tau
+    if request.gravity == "compensated":
+        zero = np.zeros_like(samples.q)
+        tau = tau - dynamics.inverse_dynamics(samples.q, zero, zero)
+    power = ((tau / limits.effort) ** 2).sum(axis=1)
+    return float(np.trapezoid(power, np.minimum(samples.t, duration)))  # rest after T costs nothing

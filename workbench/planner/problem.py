@@ -1,0 +1,113 @@
+"""The discretised time–energy problem (SPEC §2) as plain numpy data.
+
+:class:`PlanningProblem` holds everything a back end needs: the grid, the
+velocity bound, the acceleration, torque and energy rows at segment midpoints,
+the jerk rows and the weight η₁. :class:`JerkModel` is the convex stand-in for
+the jerk constraint that the jerk loop hands to a back end on each pass.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import scipy.sparse as sp
+
+from workbench.limits import JerkRows, MidpointRows, VelocityBound, segment_durations
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    """One path's convex problem in b = ṡ² (N+1 grid values, b⁰ = b^N = 0).
+
+    Attributes:
+        s: (N+1,) grid.
+        velocity: ``b ≤ b_max``.
+        acceleration: joint acceleration rows at midpoints (rad/s²).
+        torque: torque rows at midpoints (N·m), or None when torque is ignored.
+        energy: torque rows whose square, over the effort limits, is the energy
+            integrand (τ, or τ − g when gravity is compensated).
+        effort: (n,) τ̄ normalising the energy (N·m).
+        jerk: the jerk rows, or None for a jerk-free plan.
+        eta: time weight η₁ ∈ [0, 1].
+    """
+
+    s: npt.NDArray[np.float64]
+    velocity: VelocityBound
+    acceleration: MidpointRows
+    torque: MidpointRows | None
+    energy: MidpointRows
+    effort: npt.NDArray[np.float64]
+    jerk: JerkRows | None
+    eta: float
+
+    @property
+    def ds(self) -> npt.NDArray[np.float64]:
+        return np.diff(self.s)
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.s) - 1
+
+    def split(self, b: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """s̈ (N,), mid ṡ² (N,) and durations Δt (N,) for b (N+1,)."""
+        return np.diff(b) / (2 * self.ds), (b[1:] + b[:-1]) / 2, segment_durations(b, self.ds)
+
+    def time_and_energy(self, b: npt.NDArray[np.float64]) -> tuple[float, float]:
+        """Duration T (s) and energy E = ∫ Σ (τ_i/τ̄_i)² dt (s) of a solution b (N+1,)."""
+        a, b_mid, dt = self.split(b)
+        tau = self.energy.evaluate(a, b_mid) / self.effort
+        return float(dt.sum()), float(((tau**2).sum(axis=1) * dt).sum())
+
+    def objective(self, b: npt.NDArray[np.float64]) -> float:
+        """η₁ T + (1 − η₁) E (eq. 25)."""
+        t, e = self.time_and_energy(b)
+        return self.eta * t + (1 - self.eta) * e
+
+
+@dataclass(frozen=True)
+class JerkModel:
+    """Convex jerk rows ``|Δq̈_r| ≤ j · (gap_ref + G (b − b_ref))_r`` (r = 0 … N).
+
+    The time between neighbouring midpoints, ``gap(b)``, is convex in b, so its
+    linearisation ``gap_ref + G (b − b_ref)`` lies below it: a b that satisfies
+    these rows satisfies the true discrete jerk limit (convex–concave procedure).
+    With G = 0 it is the paper's one-pass rule, √b frozen at ``b_ref``.
+
+    Attributes:
+        rows: the jerk rows (acceleration rows and limits).
+        gap_ref: (N+1,) time between midpoints at ``b_ref`` (s).
+        gradient: (N+1, N+1) sparse d gap / d b at ``b_ref``.
+        b_ref: (N+1,) the linearisation point.
+        scale: (N+1, n) factor ≤ 1 on each row's jerk limit (tightened where the
+            time-domain check found the limit exceeded).
+    """
+
+    rows: JerkRows
+    gap_ref: npt.NDArray[np.float64]
+    gradient: sp.csr_matrix
+    b_ref: npt.NDArray[np.float64]
+    scale: npt.NDArray[np.float64]
+
+    @classmethod
+    def linearised(cls, rows: JerkRows, b_ref, ds, scale, frozen: bool = False) -> JerkModel:
+        """Linearise the midpoint gaps at ``b_ref`` (N+1,); ``frozen`` drops the gradient."""
+        n = len(ds)
+        dt = segment_durations(b_ref, ds)
+        gap = JerkRows.gap(dt)
+        if frozen:
+            return cls(rows, gap, sp.csr_matrix((n + 1, n + 1)), b_ref, scale)
+        root = np.sqrt(np.maximum(b_ref, 0.0))
+        pair = (root[:-1] + root[1:]) ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d_left = np.where(root[:-1] > 0, -ds / (pair * root[:-1]), 0.0)  # dΔtⁿ/dbⁿ
+            d_right = np.where(root[1:] > 0, -ds / (pair * root[1:]), 0.0)  # dΔtⁿ/dbⁿ⁺¹
+        seg = np.arange(n)
+        d_dt = sp.csr_matrix(
+            (np.concatenate([d_left, d_right]), (np.concatenate([seg, seg]), np.concatenate([seg, seg + 1]))),
+            shape=(n, n + 1),
+        )
+        # gap_r = (Δt_{r−1} + Δt_r)/2 with Δt_{−1} = Δt_N = 0.
+        w = sp.diags([np.full(n, 0.5), np.full(n, 0.5)], [0, -1], shape=(n + 1, n))
+        return cls(rows, gap, sp.csr_matrix(w @ d_dt), b_ref, scale)

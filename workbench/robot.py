@@ -1,0 +1,210 @@
+"""URDF + ``joint_limits.yaml`` → :class:`RobotModel`, the arm as the planner sees it.
+
+The model is the serial chain ``base → boom_joint → arm_joint → bucket_joint``
+read from the URDF (joint origins, axes, inertials, limits), with the fixed
+frames ``bucket_tip`` and ``payload_point`` expressed in the bucket link.
+Acceleration and jerk limits come from ``joint_limits.yaml`` (ROS/MoveIt form).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+import yourdfpy
+
+ROBOT_DESCRIPTION = Path(__file__).resolve().parent.parent / "robot_description"
+DEFAULT_URDF = ROBOT_DESCRIPTION / "excavator.urdf"
+JOINT_NAMES = ("boom_joint", "arm_joint", "bucket_joint")
+TIP_FRAME = "bucket_tip"
+PAYLOAD_FRAME = "payload_point"
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits, each an array of shape (3,) in joint order (SI units).
+
+    Attributes:
+        lower: position lower limits (rad).
+        upper: position upper limits (rad).
+        velocity: |q̇| limits (rad/s).
+        acceleration: |q̈| limits (rad/s²).
+        jerk: |q⃛| limits (rad/s³).
+        effort: |τ| limits (N·m), gravity included (the URDF's effort).
+        dynamic_effort: |τ − g| limits (N·m) for gravity compensated (Table 3).
+    """
+
+    lower: npt.NDArray[np.float64]
+    upper: npt.NDArray[np.float64]
+    velocity: npt.NDArray[np.float64]
+    acceleration: npt.NDArray[np.float64]
+    jerk: npt.NDArray[np.float64]
+    effort: npt.NDArray[np.float64]
+    dynamic_effort: npt.NDArray[np.float64]
+
+    KINDS = ("velocity", "acceleration", "jerk", "effort")
+
+    def for_gravity(self, gravity: str) -> JointLimits:
+        """The limits a plan uses: with ``compensated`` the effort bounds τ − g."""
+        return replace(self, effort=self.dynamic_effort) if gravity == "compensated" else self
+
+    def with_overrides(self, overrides: dict[str, dict[str, float]]) -> JointLimits:
+        """Copy with ``{kind: {joint_name: value}}`` replaced (kinds of :attr:`KINDS`)."""
+        changes = {}
+        for kind, per_joint in overrides.items():
+            values = getattr(self, kind).copy()
+            for joint, value in per_joint.items():
+                values[JOINT_NAMES.index(joint)] = float(value)
+            changes[kind] = values
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, list[float]]:
+        """The four dynamic limits as plain lists (for the trajectory file)."""
+        return {k: getattr(self, k).tolist() for k in self.KINDS}
+
+
+@dataclass(frozen=True)
+class Link:
+    """One moving link of the chain, in its parent's and its own frame.
+
+    Attributes:
+        name: URDF link name.
+        origin_rotation: (3, 3) rotation of the joint origin in the parent frame.
+        origin_translation: (3,) joint origin in the parent frame (m).
+        axis: (3,) unit joint axis in the link frame.
+        mass: link mass (kg).
+        com: (3,) centre of mass in the link frame (m).
+        inertia: (3, 3) inertia about the centre of mass, link axes (kg·m²).
+    """
+
+    name: str
+    origin_rotation: npt.NDArray[np.float64]
+    origin_translation: npt.NDArray[np.float64]
+    axis: npt.NDArray[np.float64]
+    mass: float
+    com: npt.NDArray[np.float64]
+    inertia: npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """The excavator arm: chain, frames and limits.
+
+    Attributes:
+        urdf_path: the URDF file it was read from.
+        joint_names: actuated joints in chain order.
+        base_to_first: (4, 4) transform from ``base_link`` to the first joint's parent.
+        links: the three moving links.
+        tip: (3,) bucket-tip position in the bucket frame (m).
+        payload_point: (3,) payload point in the bucket frame (m).
+        limits: the joint limits.
+        gravity: (3,) gravity acceleration in the base frame (m/s²).
+    """
+
+    urdf_path: Path
+    joint_names: tuple[str, ...]
+    base_to_first: npt.NDArray[np.float64]
+    links: tuple[Link, ...]
+    tip: npt.NDArray[np.float64]
+    payload_point: npt.NDArray[np.float64]
+    limits: JointLimits
+    gravity: npt.NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+
+    @property
+    def dof(self) -> int:
+        return len(self.joint_names)
+
+
+class RobotDescriptionError(ValueError):
+    """The URDF or joint_limits.yaml does not describe a usable excavator arm."""
+
+
+def _fixed_transform_to(urdf: yourdfpy.URDF, child_link: str) -> np.ndarray:
+    """Product of joint origins from the root down to ``child_link`` (all fixed joints)."""
+    chain = []
+    link = child_link
+    parents = {j.child: j for j in urdf.robot.joints}
+    while link in parents:
+        joint = parents[link]
+        chain.append(joint)
+        link = joint.parent
+    transform = np.eye(4)
+    for joint in reversed(chain):
+        if joint.type != "fixed":
+            raise RobotDescriptionError(f"joint {joint.name!r} above the arm must be fixed, is {joint.type}")
+        transform = transform @ (joint.origin if joint.origin is not None else np.eye(4))
+    return transform
+
+
+def load_robot(urdf_path: str | Path = DEFAULT_URDF, joint_limits_path: str | Path | None = None) -> RobotModel:
+    """Read the excavator from its URDF and ``joint_limits.yaml`` (default: next to the URDF)."""
+    urdf_path = Path(urdf_path)
+    urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_scene_graph=False)
+    joints = {j.name: j for j in urdf.robot.joints}
+    missing = [n for n in (*JOINT_NAMES,) if n not in joints]
+    if missing:
+        raise RobotDescriptionError(f"{urdf_path}: missing joints {missing}")
+    links = []
+    for i, name in enumerate(JOINT_NAMES):
+        joint = joints[name]
+        if joint.type != "revolute":
+            raise RobotDescriptionError(f"{name} must be revolute, is {joint.type}")
+        if i > 0 and joint.parent != joints[JOINT_NAMES[i - 1]].child:
+            raise RobotDescriptionError(f"{name} must hang from {joints[JOINT_NAMES[i - 1]].child}")
+        inertial = urdf.link_map[joint.child].inertial
+        if inertial is None:
+            raise RobotDescriptionError(f"link {joint.child!r} has no <inertial>")
+        com_t = inertial.origin if inertial.origin is not None else np.eye(4)
+        rot = com_t[:3, :3]
+        origin = joint.origin if (i > 0 and joint.origin is not None) else np.eye(4)
+        links.append(
+            Link(
+                name=joint.child,
+                origin_rotation=origin[:3, :3].copy(),
+                origin_translation=origin[:3, 3].copy(),
+                axis=np.asarray(joint.axis, float) / np.linalg.norm(joint.axis),
+                mass=float(inertial.mass),
+                com=com_t[:3, 3].copy(),
+                inertia=rot @ np.asarray(inertial.inertia, float) @ rot.T,
+            )
+        )
+    first = joints[JOINT_NAMES[0]]
+    base_to_first = _fixed_transform_to(urdf, first.parent) @ (first.origin if first.origin is not None else np.eye(4))
+    bucket = joints[JOINT_NAMES[-1]].child
+    frames = {}
+    for frame in (TIP_FRAME, PAYLOAD_FRAME):
+        joint = next((j for j in urdf.robot.joints if j.child == frame), None)
+        if joint is None or joint.parent != bucket or joint.type != "fixed":
+            raise RobotDescriptionError(f"frame {frame!r} must be a fixed child of {bucket!r}")
+        frames[frame] = joint.origin[:3, 3].copy()
+
+    limits_path = Path(joint_limits_path) if joint_limits_path else urdf_path.parent / "joint_limits.yaml"
+    try:
+        extra = yaml.safe_load(limits_path.read_text())["joint_limits"]
+        acceleration = [float(extra[n]["max_acceleration"]) for n in JOINT_NAMES]
+        jerk = [float(extra[n]["max_jerk"]) for n in JOINT_NAMES]
+        dynamic_effort = [float(extra[n]["max_dynamic_effort"]) for n in JOINT_NAMES]
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise RobotDescriptionError(f"{limits_path}: cannot read acceleration/jerk limits ({exc})") from exc
+    lim = [joints[n].limit for n in JOINT_NAMES]
+    limits = JointLimits(
+        lower=np.array([x.lower for x in lim], float),
+        upper=np.array([x.upper for x in lim], float),
+        velocity=np.array([x.velocity for x in lim], float),
+        acceleration=np.array(acceleration),
+        jerk=np.array(jerk),
+        effort=np.array([x.effort for x in lim], float),
+        dynamic_effort=np.array(dynamic_effort),
+    )
+    return RobotModel(
+        urdf_path=urdf_path,
+        joint_names=JOINT_NAMES,
+        base_to_first=base_to_first,
+        links=tuple(links),
+        tip=frames[TIP_FRAME],
+        payload_point=frames[PAYLOAD_FRAME],
+        limits=limits,
+    )

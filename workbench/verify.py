@@ -1,0 +1,157 @@
+"""Independent time-domain verification of a sampled trajectory.
+
+Everything is recomputed from the joint angles on the uniform clock alone:
+velocity, acceleration and jerk by finite differences (the arm is at rest
+before the first and after the last sample, so the differences run across both
+ends), torque by inverse dynamics of those, and the bucket-tip pose by forward
+kinematics against the requested Cartesian curve. Each joint's peak is reported
+as a fraction of its limit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from scipy.spatial import cKDTree
+
+from workbench.dynamics import ArmDynamics, Gravity
+from workbench.kinematics import tip_pose
+from workbench.path import CartesianPath
+from workbench.robot import JointLimits, RobotModel
+
+LIMIT_TOLERANCE = 1e-3  # relative slack on every limit (finite-difference and sampling noise)
+PATH_TOLERANCE_M = 1e-3  # bucket-tip distance from the requested curve
+PITCH_TOLERANCE_RAD = 1e-3
+REST_TOLERANCE = 1e-4  # rad/s at the first and last sample (a jerk-limited start moves ~1e-6 rad/s)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One limit exceeded: which quantity, joint, how much and when."""
+
+    kind: str
+    joint: str
+    ratio: float
+    time_s: float
+    s: float | None = None
+
+    def __str__(self) -> str:
+        where = f"t={self.time_s:.2f} s" + (f", s={self.s:.3f}" if self.s is not None else "")
+        return f"{self.kind} of {self.joint} at {100 * self.ratio:.1f} % of its limit ({where})"
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Result of :func:`verify`.
+
+    Attributes:
+        ratios: {kind: (n,) peak |value| / limit per joint} for velocity,
+            acceleration, jerk and effort (effort is τ or τ − g as planned).
+        peaks: {kind: (n,) peak |value| per joint} in SI units.
+        path_error_m: largest bucket-tip distance from the requested curve (m).
+        pitch_error_rad: largest bucket pitch error (rad).
+        rest_speed: largest |q̇| at the first and last sample (rad/s).
+        jerk_ratio: (K, n) |jerk| / limit at every sample (for local tightening).
+        violations: every limit exceeded beyond the tolerance.
+        passed: no violation, the tip stays on the path, rest to rest.
+    """
+
+    ratios: dict[str, npt.NDArray[np.float64]]
+    peaks: dict[str, npt.NDArray[np.float64]]
+    path_error_m: float
+    pitch_error_rad: float
+    rest_speed: float
+    jerk_ratio: npt.NDArray[np.float64]
+    violations: list[Violation] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return (
+            not self.violations
+            and self.path_error_m <= PATH_TOLERANCE_M
+            and self.pitch_error_rad <= PITCH_TOLERANCE_RAD
+            and self.rest_speed <= REST_TOLERANCE
+        )
+
+    def failures(self) -> list[str]:
+        """Human-readable reasons it did not pass."""
+        out = [str(v) for v in self.violations]
+        if self.path_error_m > PATH_TOLERANCE_M:
+            out.append(f"bucket tip leaves the path by {1000 * self.path_error_m:.2f} mm")
+        if self.pitch_error_rad > PITCH_TOLERANCE_RAD:
+            out.append(f"bucket pitch leaves the path by {self.pitch_error_rad:.4f} rad")
+        if self.rest_speed > REST_TOLERANCE:
+            out.append(f"not at rest at the ends (|q̇| = {self.rest_speed:.2e} rad/s)")
+        return out
+
+
+def finite_differences(q: npt.NDArray[np.float64], h: float, pad: int = 4) -> tuple[np.ndarray, ...]:
+    """Velocity, acceleration and jerk (K, n) of samples q (K, n) spaced h apart.
+
+    The first and last rows are repeated ``pad`` times (rest before and after), so
+    a jump in acceleration at either end shows up as jerk. Central differences;
+    jerk is taken between samples and averaged back onto them.
+    """
+    padded = np.concatenate([np.repeat(q[:1], pad, 0), q, np.repeat(q[-1:], pad, 0)])
+    qd = (padded[2:] - padded[:-2]) / (2 * h)
+    qdd = (padded[2:] - 2 * padded[1:-1] + padded[:-2]) / h**2
+    # third difference centred between samples k and k+1
+    between = (padded[3:] - 3 * padded[2:-1] + 3 * padded[1:-2] - padded[:-3]) / h**3
+    qddd = np.maximum(np.abs(between[:-1]), np.abs(between[1:]))  # worst of the two halves at each sample
+    k = len(q)
+    return qd[pad - 1 : pad - 1 + k], qdd[pad - 1 : pad - 1 + k], qddd[pad - 2 : pad - 2 + k]
+
+
+def verify(
+    robot: RobotModel,
+    limits: JointLimits,
+    t: npt.NDArray[np.float64],
+    q: npt.NDArray[np.float64],
+    payload_kg: float,
+    gravity: Gravity,
+    curve: CartesianPath | None = None,
+    check_torque: bool = True,
+    check_jerk: bool = True,
+) -> Verification:
+    """Check samples ``q`` (K, n) on the uniform clock ``t`` (K,) against ``limits``.
+
+    Args:
+        robot: the arm (kinematics and inertials for the recomputation).
+        limits: the limits the plan promised to respect.
+        t: sample times (s), evenly spaced.
+        q: joint angles (rad).
+        payload_kg: payload for the torque recomputation.
+        gravity: ``included`` checks τ, ``compensated`` checks τ − g.
+        curve: the requested bucket-tip curve; None skips the path check.
+        check_torque: False when the plan ignored torque (the peaks are still reported).
+        check_jerk: False when the plan did not limit jerk (likewise).
+    """
+    h = float(t[1] - t[0])
+    qd, qdd, qddd = finite_differences(q, h)
+    dynamics = ArmDynamics(robot, payload_kg)
+    tau = dynamics.inverse_dynamics(q, qd, qdd)
+    if gravity == "compensated":
+        tau = tau - dynamics.inverse_dynamics(q, np.zeros_like(q), np.zeros_like(q))
+    values = {"velocity": qd, "acceleration": qdd, "jerk": qddd, "effort": tau}
+    peaks, ratios, violations = {}, {}, []
+    for kind, value in values.items():
+        mag = np.abs(value)
+        limit = getattr(limits, kind)
+        peaks[kind] = mag.max(axis=0)
+        ratios[kind] = peaks[kind] / limit
+        if (kind == "effort" and not check_torque) or (kind == "jerk" and not check_jerk):
+            continue
+        for j in np.flatnonzero(ratios[kind] > 1 + LIMIT_TOLERANCE):
+            k = int(np.argmax(mag[:, j]))
+            violations.append(Violation(kind, robot.joint_names[j], float(ratios[kind][j]), float(t[k])))
+    path_err = pitch_err = 0.0
+    if curve is not None:
+        dense = curve(np.linspace(0, 1, 20001))
+        pose = tip_pose(robot, q)
+        dist, idx = cKDTree(dense[:, :2]).query(pose[:, :2])
+        path_err = float(dist.max())
+        pitch_err = float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - dense[idx, 2])))).max())
+    rest = float(max(np.abs(qd[0]).max(), np.abs(qd[-1]).max()))
+    return Verification(ratios, peaks, path_err, pitch_err, rest, qddd / limits.jerk, violations)
