@@ -175,8 +175,8 @@ def inverse_kinematics(robot: RobotModel, targets: npt.NDArray[np.float64], elbo
             if not reasons[k]:
                 j = int(np.flatnonzero(~within[k])[0])
                 reasons[k] = (
-                    f"needs {robot.joint_names[j]} = {np.degrees(q[k, j]):.1f}° outside "
-                    f"[{np.degrees(lim.lower[j]):.1f}°, {np.degrees(lim.upper[j]):.1f}°]"
+                    f"needs {robot.joint_names[j]} = {np.degrees(q[k, j]):.2f}° outside "
+                    f"[{np.degrees(lim.lower[j]):.2f}°, {np.degrees(lim.upper[j]):.2f}°]"
                 )
     for k in np.flatnonzero(~reach_ok):
         reasons[k] = (

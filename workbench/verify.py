@@ -24,7 +24,6 @@ from workbench.robot import JointLimits, RobotModel
 LIMIT_TOLERANCE = 1e-3  # relative slack on every limit (finite-difference and sampling noise)
 PATH_TOLERANCE_M = 1e-3  # bucket-tip distance from the requested curve
 PITCH_TOLERANCE_RAD = 1e-3
-REST_TOLERANCE = 1e-4  # rad/s at the first and last sample (a jerk-limited start moves ~1e-6 rad/s)
 
 
 @dataclass(frozen=True)
@@ -52,7 +51,8 @@ class Verification:
         peaks: {kind: (n,) peak |value| per joint} in SI units.
         path_error_m: largest bucket-tip distance from the requested curve (m).
         pitch_error_rad: largest bucket pitch error (rad).
-        rest_speed: largest |q̇| at the first and last sample (rad/s).
+        rest_ratio: largest |q̇| at the first and last sample over what a start
+            from rest can show there, q̈_max·h/2 (≤ 1 means at rest).
         jerk_ratio: (K, n) |jerk| / limit at every sample (for local tightening).
         violations: every limit exceeded beyond the tolerance.
         passed: no violation, the tip stays on the path, rest to rest.
@@ -62,7 +62,7 @@ class Verification:
     peaks: dict[str, npt.NDArray[np.float64]]
     path_error_m: float
     pitch_error_rad: float
-    rest_speed: float
+    rest_ratio: float
     jerk_ratio: npt.NDArray[np.float64]
     violations: list[Violation] = field(default_factory=list)
 
@@ -72,7 +72,7 @@ class Verification:
             not self.violations
             and self.path_error_m <= PATH_TOLERANCE_M
             and self.pitch_error_rad <= PITCH_TOLERANCE_RAD
-            and self.rest_speed <= REST_TOLERANCE
+            and self.rest_ratio <= 1.0
         )
 
     def failures(self) -> list[str]:
@@ -82,8 +82,8 @@ class Verification:
             out.append(f"bucket tip leaves the path by {1000 * self.path_error_m:.2f} mm")
         if self.pitch_error_rad > PITCH_TOLERANCE_RAD:
             out.append(f"bucket pitch leaves the path by {self.pitch_error_rad:.4f} rad")
-        if self.rest_speed > REST_TOLERANCE:
-            out.append(f"not at rest at the ends (|q̇| = {self.rest_speed:.2e} rad/s)")
+        if self.rest_ratio > 1.0:
+            out.append(f"not at rest at the ends ({self.rest_ratio:.1f} × what a start from rest allows)")
         return out
 
 
@@ -153,5 +153,6 @@ def verify(
         dist, idx = cKDTree(dense[:, :2]).query(pose[:, :2])
         path_err = float(dist.max())
         pitch_err = float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - dense[idx, 2])))).max())
-    rest = float(max(np.abs(qd[0]).max(), np.abs(qd[-1]).max()))
+    # From rest with |q̈| ≤ A, the central difference at the first sample is ≤ A h/4.
+    rest = float((np.maximum(np.abs(qd[0]), np.abs(qd[-1])) / (limits.acceleration * h / 2)).max())
     return Verification(ratios, peaks, path_err, pitch_err, rest, qddd / limits.jerk, violations)

@@ -29,9 +29,10 @@ from workbench.robot import JointLimits, RobotModel
 from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
 from workbench.verify import Verification, verify
 
-SCP_TOLERANCE = 1e-4  # relative cost change that ends the jerk loop
+SCP_TOLERANCE = 1e-3  # relative cost change that ends the jerk loop
 MAX_SOLVES = 30
-TIGHTEN_MARGIN = 0.998  # extra factor when a verified limit is tightened
+TIGHTEN_MARGIN = 0.999  # extra factor when a verified velocity, acceleration or torque limit is tightened
+JERK_MARGIN = 0.98  # the same for jerk rows: their excess moves as the profile reshapes, so overshoot a little
 
 
 class PlanStatus(enum.Enum):
@@ -176,7 +177,7 @@ def tightened_jerk_scale(
     excess = np.ones_like(scale)
     for shift in (-1, 0, 1):
         np.maximum.at(excess, np.clip(rows + shift, 0, len(scale) - 1), ratio)
-    return scale / (np.maximum(excess, 1.0) / TIGHTEN_MARGIN)
+    return scale / np.where(excess > 1.0, excess / JERK_MARGIN, 1.0)
 
 
 def _backend(name: str):
@@ -229,14 +230,18 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> 
         return replace(base, status=PlanStatus.SOLVER_FAILED, message=f"solver failed: {result.message}",
                        solver=report())
 
-    def converge(current: PlanningProblem, b: np.ndarray | None, scale: np.ndarray) -> np.ndarray | PlanOutcome:
+    def converge(
+        current: PlanningProblem, b: np.ndarray | None, scale: np.ndarray, max_passes: int = MAX_SOLVES
+    ) -> np.ndarray | PlanOutcome:
         """Jerk-free solve (if no b yet), then jerk passes until the cost settles."""
         if b is None or current.jerk is None:
             b = run(replace(current, jerk=None), None)
             if current.jerk is None or isinstance(b, PlanOutcome):
                 return b
         one_pass = request.jerk_method == "one-pass"
-        while stats["solves"] < MAX_SOLVES:
+        for _ in range(max_passes):
+            if stats["solves"] >= MAX_SOLVES:
+                break
             model = JerkModel.linearised(current.jerk, b, current.ds, scale, frozen=one_pass)
             b = run(current, model)
             if isinstance(b, PlanOutcome):
@@ -250,8 +255,9 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> 
     current = problem
     scale = np.ones((problem.n_segments + 1, robot.dof))
     b = None
+    max_passes = MAX_SOLVES
     while True:
-        b = converge(current, b, scale)
+        b = converge(current, b, scale, max_passes)
         if isinstance(b, PlanOutcome):
             return b
         traj = timed_trajectory(path, problem.s, b, smooth=request.jerk)
@@ -265,6 +271,7 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> 
             scale = tightened_jerk_scale(scale, traj, samples, ver.jerk_ratio)
         current = tightened(current, ver.ratios)
         history.append(float("nan"))  # marks a tightening
+        max_passes = 1  # near the answer already: verify after every pass from now on
 
     time_s, energy = traj.duration, samples_energy(samples, traj.duration, limits, request, dynamics)
     out = replace(base, status=PlanStatus.OK, b=b, trajectory=traj, samples=samples, verification=ver, time_s=time_s, energy=energy,

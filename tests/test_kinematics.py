@@ -1,0 +1,61 @@
+import numpy as np
+import pytest
+from _core import robot
+
+from workbench.kinematics import PlanarArm, inverse_kinematics, link_frames, tip_pose
+
+
+def test_fk_ik_round_trip_over_random_joint_angles():
+    rng = np.random.default_rng(1)
+    lim = robot().limits
+    q = rng.uniform(lim.lower, lim.upper, (2000, 3))
+    ik = inverse_kinematics(robot(), tip_pose(robot(), q))
+    assert ik.ok.all()
+    # The elbow-down branch is the only one inside the arm's limits, so IK must return q itself.
+    np.testing.assert_allclose(ik.q, q, atol=1e-9)
+
+
+def test_ik_then_fk_reaches_the_target():
+    rng = np.random.default_rng(2)
+    lim = robot().limits
+    targets = tip_pose(robot(), rng.uniform(lim.lower, lim.upper, (500, 3)))
+    targets += rng.normal(0, 0.01, targets.shape)  # off the sampled set, mostly still reachable
+    ik = inverse_kinematics(robot(), targets)
+    assert ik.ok.mean() > 0.5
+    np.testing.assert_allclose(tip_pose(robot(), ik.q[ik.ok]), targets[ik.ok], atol=1e-9)
+
+
+def test_fk_matches_planar_closed_form():
+    """Tip = pivot + Σ lᵢ (cos φᵢ, sin φᵢ) with φ the cumulative angles (the URDF's zero offsets)."""
+    rng = np.random.default_rng(3)
+    arm = PlanarArm.from_robot(robot())
+    q = rng.uniform(-1, 1, (100, 3))
+    phi = np.cumsum(q, axis=1)
+    expected = arm.pivot + sum(
+        np.linalg.norm(arm.vectors[i]) * np.stack([np.cos(phi[:, i]), np.sin(phi[:, i])], 1) for i in range(3)
+    )
+    np.testing.assert_allclose(tip_pose(robot(), q)[:, :2], expected, atol=1e-12)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (tip_pose(robot(), q)[:, 2] - phi[:, 2]))), 0, atol=1e-12)
+
+
+def test_link_frames_are_rotations():
+    rots, _ = link_frames(robot(), np.random.default_rng(4).uniform(-1, 1, (50, 3)))
+    eye = rots @ np.swapaxes(rots, -1, -2)
+    np.testing.assert_allclose(eye, np.broadcast_to(np.eye(3), eye.shape), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "target, words",
+    [
+        ((3.5, 0.0, 0.0), "out of reach"),
+        ((0.3, 0.5, 0.0), "out of reach"),
+        ((0.0, 0.0, 0.0), "boom_joint"),
+        ((1.6, 1.55, -2.6), "arm_joint"),
+        ((1.6, 1.5, -3.0), "outside"),
+    ],
+)
+def test_unreachable_targets_say_why(target, words):
+    ik = inverse_kinematics(robot(), np.array([target]))
+    assert not ik.ok[0]
+    assert np.isnan(ik.q[0]).all()
+    assert words in ik.reasons[0]

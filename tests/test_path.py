@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+from _core import lift, random_waypoints, robot
+
+from workbench.kinematics import tip_pose
+from workbench.path import PathError, joint_path
+
+
+def test_joint_path_reproduces_the_cartesian_curve():
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        path = joint_path(robot(), random_waypoints(rng))
+        s = rng.uniform(0, 1, 3000)  # mostly between the spline's knots
+        q = path.evaluate(s)[0]
+        np.testing.assert_allclose(tip_pose(robot(), q), path.cartesian(s), atol=2e-6)
+
+
+def test_path_passes_through_the_waypoints_in_order():
+    wp = np.array(lift().waypoints)
+    path = joint_path(robot(), wp)
+    s_wp = path.cartesian.waypoint_s
+    assert s_wp[0] == 0 and abs(s_wp[-1] - 1) < 1e-12 and np.all(np.diff(s_wp) > 0)
+    np.testing.assert_allclose(tip_pose(robot(), path.evaluate(s_wp)[0]), wp, atol=1e-6)
+
+
+def test_derivatives_are_those_of_q():
+    path = joint_path(robot(), np.array(lift().waypoints))
+    s, h = np.linspace(0.05, 0.95, 50), 1e-5
+    q, d1, d2, _ = path.evaluate(s)
+    np.testing.assert_allclose(d1, (path.evaluate(s + h)[0] - path.evaluate(s - h)[0]) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(d2, (path.evaluate(s + h)[1] - path.evaluate(s - h)[1]) / (2 * h), atol=1e-3)
+
+
+def test_unreachable_waypoint_is_named():
+    wp = np.array(lift().waypoints)
+    wp[2] = [3.0, 0.5, -2.6]
+    with pytest.raises(PathError, match="waypoint 3 .*out of reach") as err:
+        joint_path(robot(), wp)
+    assert err.value.waypoint == 2
+
+
+def test_segment_leaving_the_workspace_is_named():
+    # Both ends are reachable, the straight stretch between them needs the bucket past its curl limit.
+    wp = np.array([[1.2, 0.73, 1.78], [0.87, -1.55, -1.61]])
+    with pytest.raises(PathError, match=r"segment 1 \(waypoint 1 → 2\) leaves the workspace at s=0\.2.*bucket_joint") as err:
+        joint_path(robot(), wp)
+    assert err.value.segment == 0 and err.value.waypoint is None
+
+
+def test_coincident_waypoints_are_refused():
+    wp = np.array(lift().waypoints)
+    wp[1] = wp[0]
+    with pytest.raises(PathError, match="coincide"):
+        joint_path(robot(), wp)

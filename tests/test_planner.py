@@ -1,0 +1,130 @@
+"""The planner end to end: against toppra, properties over seeded random paths, trade-offs."""
+
+import numpy as np
+import pytest
+from _core import lift, random_waypoints, robot
+
+from workbench.planner.pipeline import PlanStatus, plan
+from workbench.verify import finite_differences
+
+
+def toppra_duration(path, limits, grid):
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    spline = toppra.SplineInterpolator(path.spline.x, path.spline(path.spline.x))
+    vel = constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], 1))
+    acc = constraint.JointAccelerationConstraint(
+        np.stack([-limits.acceleration, limits.acceleration], 1),
+        discretization_scheme=constraint.DiscretizationType.Interpolation,
+    )
+    inst = algo.TOPPRA([vel, acc], spline, gridpoints=np.linspace(0, 1, grid + 1), parametrizer="ParametrizeConstAccel")
+    return inst.compute_trajectory().duration
+
+
+def test_time_optimal_duration_matches_toppra():
+    request = lift().updated(eta=1.0, jerk=False, ignore_torque=True, grid=1000)
+    out = plan(request, robot())
+    assert out.ok, out.message
+    ref = toppra_duration(out.path, out.limits, 1000)
+    assert abs(out.time_s / ref - 1) < 0.005, (out.time_s, ref)
+
+
+def assert_within_limits(out):
+    """Re-derive the limits' ratios from the exported samples alone (not the planner's numbers)."""
+    sm, lim = out.samples, out.limits
+    h = 1 / sm.rate_hz
+    qd, qdd, qddd = finite_differences(sm.q, h)
+    tol = 1 + 2e-3
+    assert (np.abs(qd).max(0) <= lim.velocity * tol).all()
+    assert (np.abs(qdd).max(0) <= lim.acceleration * tol).all()
+    if out.request.jerk:
+        assert (np.abs(qddd).max(0) <= lim.jerk * tol).all()
+    tau = sm.tau if out.request.gravity == "included" else None
+    if tau is not None and not out.request.ignore_torque:
+        assert (np.abs(tau).max(0) <= lim.effort * tol).all()
+    # rest to rest: zero velocity and (for jerk-limited plans) zero acceleration at both ends
+    np.testing.assert_allclose(sm.qd[[0, -1]], 0, atol=1e-12)
+    if out.request.jerk:
+        np.testing.assert_allclose(sm.qdd[[0, -1]], 0, atol=1e-9)
+    assert out.verification.path_error_m < 1e-3
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23])
+def test_random_feasible_paths_are_verified_rest_to_rest_and_within_limits(seed):
+    rng = np.random.default_rng(seed)
+    request = lift().updated(
+        waypoints=tuple(map(tuple, random_waypoints(rng))),
+        payload_kg=float(rng.uniform(0, 88.2)),
+        eta=float(rng.choice([0.25, 0.5, 1.0])),
+        gravity=str(rng.choice(["included", "compensated"])),
+        grid=150,
+    )
+    out = plan(request, robot())
+    assert out.status is PlanStatus.OK, out.message
+    assert out.verification.passed
+    assert_within_limits(out)
+    # The jerk limit is what shapes the plan: it is (nearly) reached, not far below.
+    assert out.verification.ratios["jerk"].max() > 0.9
+
+
+def test_time_does_not_rise_and_energy_does_not_fall_as_eta_grows():
+    results = []
+    for eta in (0.05, 0.25, 0.5, 0.75, 1.0):
+        out = plan(lift().updated(eta=eta, jerk=False, grid=200, gravity="compensated"), robot())
+        assert out.ok, out.message
+        t, e = out.problem.time_and_energy(out.b)
+        results.append((eta, t, e))
+    times = np.array([r[1] for r in results])
+    energies = np.array([r[2] for r in results])
+    assert np.all(np.diff(times) <= 1e-6 * times[:-1]), results
+    assert np.all(np.diff(energies) >= -1e-6 * energies[:-1]), results
+    assert times[0] > 1.05 * times[-1]  # the trade-off is real here, not flat
+
+
+def test_heavier_payload_does_not_shorten_the_time_optimal_plan_when_torque_binds():
+    # Table 3's dynamic torque limits, lowered on the boom so that torque is the active limit.
+    base = lift().updated(eta=1.0, jerk=False, grid=200, gravity="compensated", limits={"effort": {"boom_joint": 30.0}})
+    times = []
+    for payload in (0.0, 53.0, 70.0, 79.0):
+        out = plan(base.updated(payload_kg=payload), robot())
+        assert out.ok, out.message
+        times.append(out.time_s)
+    assert out.verification.ratios["effort"][0] > 0.99  # torque really binds
+    assert np.all(np.diff(times) >= -1e-6 * times[0]), times
+    assert times[-1] > times[0]
+
+
+def test_jerk_limit_costs_time_and_one_pass_baseline_is_not_better_than_scp():
+    free = plan(lift().updated(jerk=False, grid=150), robot())
+    scp = plan(lift().updated(grid=150), robot())
+    one = plan(lift().updated(grid=150, jerk_method="one-pass"), robot())
+    assert free.ok and scp.ok, (free.message, scp.message)
+    assert scp.time_s > free.time_s
+    assert scp.verification.ratios["jerk"].max() <= 1.001 < free.verification.ratios["jerk"].max()
+    assert scp.solver.scp_iterations >= 2
+    # The one-pass baseline is a single jerk pass; when it does verify, it is no cheaper than the loop.
+    assert one.solver.scp_iterations == 1
+    if one.verification.passed:
+        scp_cost = scp.problem.objective(scp.b)
+        assert one.problem.objective(one.b) >= scp_cost * (1 - 1e-3)
+
+
+def test_compensated_energy_optimum_is_refused():
+    out = plan(lift().updated(eta=0.0, gravity="compensated"), robot())
+    assert out.status is PlanStatus.INVALID_INPUT
+    assert "ill-posed" in out.message
+
+
+def test_too_heavy_payload_is_infeasible_with_the_joint_named():
+    out = plan(lift().updated(payload_kg=2000.0, grid=100), robot())
+    assert out.status is PlanStatus.INFEASIBLE and out.status.exit_code == 2
+    assert "too heavy" in out.message and "_joint" in out.message and out.samples is None
+
+
+def test_unreachable_waypoint_is_reported():
+    wps = list(lift().waypoints)
+    wps[1] = (3.2, 0.0, -2.3)
+    out = plan(lift().updated(waypoints=tuple(wps)), robot())
+    assert out.status is PlanStatus.UNREACHABLE and "waypoint 2" in out.message

@@ -1,0 +1,133 @@
+"""Command line: ``workbench serve`` (the default) and ``workbench plan``.
+
+Exit codes of ``plan``: 0 verified plan; 2 bad input or an infeasible task (the
+message names the waypoint, joint or limit); 1 anything else (solver failure,
+verification failed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from workbench.config import GRAVITY_SETTINGS, JERK_METHODS, PlanRequest, RequestError, load_scenario
+
+DEFAULT_SCENARIO = "lift"
+
+
+def _plan_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plan", help="plan one trajectory headless and print a summary")
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name or scenario JSON file")
+    p.add_argument("--payload", type=float, help="payload in kg (overrides the scenario)")
+    p.add_argument("--eta", type=float, help="time/energy weight η₁ in [0, 1]")
+    p.add_argument("--grid", type=int, help="number of path segments N")
+    p.add_argument("--gravity", choices=GRAVITY_SETTINGS, help="torque limits and energy on τ or on τ − g")
+    p.add_argument("--no-jerk", action="store_true", help="do not limit joint jerk")
+    p.add_argument("--ignore-torque", action="store_true", help="drop the torque limits")
+    p.add_argument("--jerk-method", choices=JERK_METHODS, help="scp (default) or the paper's one-pass")
+    p.add_argument("--out", type=Path, help="write the trajectory JSON here")
+    p.add_argument("--csv", type=Path, help="write the samples as CSV here")
+
+
+def build_request(args: argparse.Namespace) -> PlanRequest:
+    """The scenario with the command-line overrides applied (validated)."""
+    request = load_scenario(args.scenario)
+    changes = {
+        "payload_kg": args.payload,
+        "eta": args.eta,
+        "grid": args.grid,
+        "gravity": args.gravity,
+        "jerk_method": args.jerk_method,
+    }
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if args.no_jerk:
+        changes["jerk"] = False
+    if args.ignore_torque:
+        changes["ignore_torque"] = True
+    return request.updated(**changes).validate()
+
+
+def summary(outcome, joint_names) -> str:
+    """A few lines for the terminal."""
+    lines = [f"status: {outcome.status.value}: {outcome.message}"]
+    if outcome.samples is not None:
+        ver, sol = outcome.verification, outcome.solver
+        lines.append(
+            f"duration {outcome.time_s:.3f} s, energy {outcome.energy:.4f} s "
+            f"(payload {outcome.request.payload_kg:g} kg, η₁ = {outcome.request.eta:g}, gravity {outcome.request.gravity})"
+        )
+        lines.append(f"{'joint':14s} {'velocity':>9s} {'accel':>9s} {'jerk':>9s} {'effort':>9s}  (peak, % of limit)")
+        for i, name in enumerate(joint_names):
+            cells = " ".join(f"{100 * ver.ratios[k][i]:8.1f}%" for k in ("velocity", "acceleration", "jerk", "effort"))
+            lines.append(f"{name:14s} {cells}")
+        lines.append(
+            f"solver {sol.backend}: {sol.solves} solves, {sol.scp_iterations} jerk passes, "
+            f"{sol.iterations} iterations, plan time {sol.plan_time_s:.3f} s; "
+            f"path error {1000 * ver.path_error_m:.3f} mm"
+        )
+    return "\n".join(lines)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from workbench.export import trajectory_csv, trajectory_json, write_text_atomically
+    from workbench.planner.pipeline import PlanStatus, plan
+    from workbench.robot import load_robot
+
+    try:
+        request = build_request(args)
+    except RequestError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for target in (args.out, args.csv):
+        if target is not None and not target.parent.is_dir():
+            print(f"error: cannot write {target}: no such directory {target.parent}", file=sys.stderr)
+            return 2
+    robot = load_robot()
+    outcome = plan(request, robot)
+    text = summary(outcome, robot.joint_names)
+    print(text if outcome.ok else text.replace("status:", "error:", 1), file=sys.stdout if outcome.ok else sys.stderr)
+    if outcome.status is not PlanStatus.OK:
+        return outcome.status.exit_code
+    if args.out:
+        write_text_atomically(args.out, trajectory_json(outcome, robot.joint_names))
+        print(f"wrote {args.out}")
+    if args.csv:
+        write_text_atomically(args.csv, trajectory_csv(outcome, robot.joint_names))
+        print(f"wrote {args.csv}")
+    return 0
+
+
+def run_serve(args: argparse.Namespace) -> int:
+    try:
+        from workbench.app.server import serve
+    except ImportError:
+        print("the browser workbench is not part of this build yet; use `workbench plan`", file=sys.stderr)
+        return 1
+    try:
+        request = load_scenario(args.scenario)
+    except RequestError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return serve(request, host=args.host, port=args.port)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="workbench", description="Excavator time–energy trajectory workbench")
+    sub = parser.add_subparsers(dest="command")
+    s = sub.add_parser("serve", help="start the browser workbench (default)")
+    s.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1, this machine only)")
+    s.add_argument("--port", type=int, default=8080, help="port (a busy port is replaced by a free one)")
+    s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name or scenario JSON file")
+    _plan_parser(sub)
+    args = parser.parse_args(argv)
+    if args.command is None:
+        args = parser.parse_args(["serve", *(argv or [])])
+    np.set_printoptions(precision=4, suppress=True)
+    return run_plan(args) if args.command == "plan" else run_serve(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
