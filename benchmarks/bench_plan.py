@@ -1,0 +1,74 @@
+"""Plan time of the full pipeline (path → verified trajectory), next to toppra and the one-pass baseline.
+
+Usage: python benchmarks/bench_plan.py [--runs 5] [--grids 250,1000] [--backend NAME]
+
+For each grid and η₁ it prints the median wall time of `plan()` (jerk-limited, SCP
+loop, verified), its jerk-loop passes and solves, the median time of the paper's
+one-pass baseline on the same path, and toppra's time-optimal solve (velocity and
+acceleration only, no jerk, no energy) on the same joint path and limits. Medians
+over --runs runs; the machine is shared, so compare ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from workbench.config import load_scenario
+from workbench.planner.pipeline import plan
+from workbench.robot import load_robot
+
+
+def toppra_solve_time(path, limits, grid: int) -> float:
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    start = time.perf_counter()
+    spline = toppra.SplineInterpolator(path.spline.x, path.spline(path.spline.x))
+    vel = constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], 1))
+    acc = constraint.JointAccelerationConstraint(
+        np.stack([-limits.acceleration, limits.acceleration], 1),
+        discretization_scheme=constraint.DiscretizationType.Interpolation,
+    )
+    inst = algo.TOPPRA([vel, acc], spline, gridpoints=np.linspace(0, 1, grid + 1), parametrizer="ParametrizeConstAccel")
+    inst.compute_trajectory()
+    return time.perf_counter() - start
+
+
+def median_plan(request, robot, backend, runs):
+    times, out = [], None
+    for _ in range(runs):
+        start = time.perf_counter()
+        out = plan(request, robot, backend=backend)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--grids", default="250,1000")
+    parser.add_argument("--backend", default="clarabel")
+    args = parser.parse_args()
+    robot = load_robot()
+    lift = load_scenario("lift")
+    print(f"backend {args.backend}, lift scenario, 70 kg, gravity included, medians of {args.runs} runs")
+    print(f"{'grid':>5} {'eta':>4} {'plan s':>8} {'verified':>8} {'T s':>7} {'passes':>6} {'solves':>6} "
+          f"{'one-pass s':>10} {'1p T s':>7} {'1p ok':>5} {'toppra s':>9} {'plan/toppra':>11}")
+    for grid in (int(g) for g in args.grids.split(",")):
+        for eta in (1.0, 0.5, 0.0):
+            request = lift.updated(grid=grid, eta=eta)
+            t_plan, out = median_plan(request, robot, args.backend, args.runs)
+            t_one, one = median_plan(request.updated(jerk_method="one-pass"), robot, args.backend, args.runs)
+            t_top = statistics.median(toppra_solve_time(out.path, out.limits, grid) for _ in range(args.runs))
+            print(f"{grid:5d} {eta:4.1f} {t_plan:8.3f} {str(out.ok):>8} {out.time_s:7.3f} "
+                  f"{out.solver.scp_iterations:6d} {out.solver.solves:6d} {t_one:10.3f} {one.time_s:7.3f} "
+                  f"{str(one.verification.passed if one.verification else False):>5} {t_top:9.4f} {t_plan / t_top:11.1f}")
+
+
+if __name__ == "__main__":
+    main()
