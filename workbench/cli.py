@@ -1,4 +1,4 @@
-"""Command line: ``workbench serve`` (the default) and ``workbench plan``.
+"""Command line: ``workbench serve`` (the default), ``workbench plan`` and ``workbench sweep``.
 
 Exit codes of ``plan``: 0 verified plan; 2 bad input or an infeasible task (the
 message names the waypoint, joint or limit); 1 anything else (solver failure,
@@ -30,6 +30,55 @@ def _plan_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jerk-method", choices=JERK_METHODS, help="scp (default) or the paper's one-pass")
     p.add_argument("--out", type=Path, help="write the trajectory JSON here")
     p.add_argument("--csv", type=Path, help="write the samples as CSV here")
+
+
+def _sweep_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="plan every payload × η₁ with the baselines; write CSV, a Table-4 markdown and a plot")
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name or scenario JSON file")
+    p.add_argument("--payloads", default="53,70,79", help="comma-separated payloads (kg)")
+    p.add_argument("--etas", default="0,0.25,0.5,0.75,1", help="comma-separated η₁ values")
+    p.add_argument("--gravity", choices=GRAVITY_SETTINGS, help="torque limits and energy on τ or on τ − g")
+    p.add_argument("--grid", type=int, help="number of path segments N")
+    p.add_argument("--workers", type=int, help="parallel plans (default: one per core)")
+    p.add_argument("--out", type=Path, default=Path("sweep"), help="output directory (default ./sweep)")
+
+
+def _numbers(text: str, name: str) -> list[float]:
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise RequestError(f"{name}: expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise RequestError(f"{name}: no values given")
+    return values
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from workbench import sweep
+
+    try:
+        base = load_scenario(args.scenario)
+        changes = {k: v for k, v in {"gravity": args.gravity, "grid": args.grid}.items() if v is not None}
+        base = base.updated(**changes)
+        payloads = _numbers(args.payloads, "--payloads")
+        etas = _numbers(args.etas, "--etas")
+        for payload in payloads:
+            base.updated(payload_kg=payload, eta=1.0).validate()
+        for eta in etas:
+            if not 0.0 <= eta <= 1.0:
+                raise RequestError(f"--etas: η₁ must lie in [0, 1], got {eta:g}")
+    except RequestError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows = sweep.run_sweep(base, payloads, etas, workers=args.workers)
+    sweep.write_csv(rows, args.out / "sweep.csv")
+    (args.out / "sweep.md").write_text(sweep.table4_markdown(rows, payloads, etas, base.gravity))
+    sweep.tradeoff_png(rows, payloads, args.out / "tradeoff.png")
+    print((args.out / "sweep.md").read_text())
+    print(f"wrote {args.out / 'sweep.csv'}, {args.out / 'sweep.md'}, {args.out / 'tradeoff.png'}")
+    failed = [r for r in rows if r["method"] == "optimal" and r["status"] not in ("ok", "invalid input")]
+    return 1 if failed else 0
 
 
 def build_request(args: argparse.Namespace) -> PlanRequest:
@@ -122,11 +171,13 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--port", type=int, default=8080, help="port (a busy port is replaced by a free one)")
     s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name or scenario JSON file")
     _plan_parser(sub)
+    _sweep_parser(sub)
     args = parser.parse_args(argv)
     if args.command is None:
         args = parser.parse_args(["serve", *(argv or [])])
     np.set_printoptions(precision=4, suppress=True)
-    return run_plan(args) if args.command == "plan" else run_serve(args)
+    commands = {"plan": run_plan, "sweep": run_sweep, "serve": run_serve}
+    return commands[args.command](args)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,244 @@
+"""Trade-off sweeps: plan every payload × η₁, with the baselines, and write a table and a plot.
+
+Rows carry a ``method``: ``optimal`` (jerk-limited, the verified SCP loop),
+``one-pass`` (the paper's secondary optimization), ``jerk-free`` (the SOCP
+without a jerk limit, the paper's Tables 5–7 comparison) and ``manual`` (the
+steady-joystick operator model of :mod:`workbench.baselines`, one per payload).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from workbench.config import PlanRequest, RequestError
+
+# Table 4 of the source paper: payload → {η₁ or "manual": (time s, energy)}.
+PAPER_TABLE4 = {
+    53.0: {1.0: (12.532, 95.637), 0.5: (20.725, 78.847), 0.0: (28.247, 65.625), "manual": (18.281, 89.494)},
+    70.0: {1.0: (15.673, 102.735), 0.5: (25.482, 85.237), 0.0: (32.763, 72.253), "manual": (24.428, 97.463)},
+    79.0: {1.0: (18.531, 112.634), 0.5: (29.623, 97.536), 0.0: (37.372, 81.534), "manual": (32.648, 105.639)},
+}
+FLAT_TOLERANCE = 0.01  # a trade-off whose duration moves less than 1 % over η₁ is called flat
+COLUMNS = [
+    "method", "payload_kg", "eta", "gravity", "time_s", "energy", "peak_velocity_ratio", "peak_acceleration_ratio",
+    "peak_jerk_ratio", "verified", "plan_time_s", "scp_iterations", "status", "message",
+]
+
+
+@dataclass(frozen=True)
+class Job:
+    method: str
+    request: PlanRequest
+    backend: str
+
+
+def run_job(job: Job) -> dict:
+    """Plan one row (in a worker process)."""
+    from workbench.planner.pipeline import plan
+    from workbench.robot import load_robot
+
+    robot = load_robot()
+    row = {"method": job.method, "payload_kg": job.request.payload_kg, "gravity": job.request.gravity,
+           "eta": "" if job.method == "manual" else job.request.eta}
+    if job.method == "manual":
+        return {**row, **manual_row(job.request, robot)}
+    out = plan(job.request, robot, backend=job.backend)
+    ver = out.verification
+    return {
+        **row,
+        "time_s": out.time_s,
+        "energy": out.energy,
+        "peak_velocity_ratio": float(ver.ratios["velocity"].max()) if ver else math.nan,
+        "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()) if ver else math.nan,
+        "peak_jerk_ratio": float(ver.ratios["jerk"].max()) if ver else math.nan,
+        "verified": bool(ver is not None and ver.passed),
+        "plan_time_s": out.solver.plan_time_s if out.solver else math.nan,
+        "scp_iterations": out.solver.scp_iterations if out.solver else 0,
+        "status": out.status.value,
+        "message": out.message,
+    }
+
+
+def manual_row(request: PlanRequest, robot) -> dict:
+    """Time, energy and peaks of the manual-operation baseline for the request's path and payload."""
+    import time
+
+    from workbench.baselines import manual_operation
+    from workbench.dynamics import ArmDynamics
+    from workbench.path import joint_path
+    from workbench.planner.pipeline import samples_energy
+    from workbench.verify import verify
+
+    start = time.perf_counter()
+    limits = request.joint_limits(robot.limits)
+    path = joint_path(robot, np.array(request.waypoints))
+    traj = manual_operation(path, limits)
+    dynamics = ArmDynamics(robot, request.payload_kg)
+    samples = traj.sample(request.sample_rate_hz, dynamics)
+    ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian)
+    return {
+        "time_s": traj.duration,
+        "energy": samples_energy(samples, traj.duration, limits, request, dynamics),
+        "peak_velocity_ratio": float(ver.ratios["velocity"].max()),
+        "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()),
+        "peak_jerk_ratio": float(ver.ratios["jerk"].max()),
+        "verified": ver.passed,
+        "plan_time_s": time.perf_counter() - start,
+        "scp_iterations": 0,
+        "status": "ok" if ver.passed else "not verified",
+        "message": "steady joystick at 70 % of the limits",
+    }
+
+
+def jobs_for(base: PlanRequest, payloads, etas, backend: str) -> list[Job]:
+    """Every payload × η₁ for the three planned methods, plus one manual row per payload."""
+    jobs = []
+    for payload in payloads:
+        jobs.append(Job("manual", base.updated(payload_kg=payload), backend))
+        for eta in etas:
+            req = base.updated(payload_kg=payload, eta=eta)
+            jobs += [Job("optimal", req, backend), Job("one-pass", req.updated(jerk_method="one-pass"), backend),
+                     Job("jerk-free", req.updated(jerk=False), backend)]
+    return jobs
+
+
+def refused_row(job: Job, reason: str) -> dict:
+    return {"method": job.method, "payload_kg": job.request.payload_kg, "eta": job.request.eta,
+            "gravity": job.request.gravity, "time_s": math.nan, "energy": math.nan, "verified": False,
+            "status": "invalid input", "message": reason}
+
+
+def run_sweep(base: PlanRequest, payloads, etas, backend: str = "clarabel", workers: int | None = None,
+              progress=sys.stderr) -> list[dict]:
+    """Plan all jobs in parallel across cores, with a progress bar; rows in job order."""
+    jobs = jobs_for(base, payloads, etas, backend)
+    rows: list[dict | None] = [None] * len(jobs)
+    runnable = []
+    for k, job in enumerate(jobs):
+        try:
+            job.request.validate()
+            runnable.append(k)
+        except RequestError as exc:  # e.g. η₁ = 0 with gravity compensated: say so in the table
+            rows[k] = refused_row(job, str(exc))
+    workers = workers or os.cpu_count() or 1
+    done = len(jobs) - len(runnable)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(run_job, jobs[k]): k for k in runnable}
+        from concurrent.futures import as_completed
+
+        for fut in as_completed(futures):
+            rows[futures[fut]] = fut.result()
+            done += 1
+            bar = "#" * (30 * done // len(jobs))
+            print(f"\r[{bar:<30}] {done}/{len(jobs)} plans", end="", file=progress, flush=True)
+    print(file=progress)
+    return rows
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _find(rows, method, payload, eta=None):
+    for r in rows:
+        if r["method"] == method and r["payload_kg"] == payload and (eta is None or r["eta"] == eta):
+            return r
+    return None
+
+
+def _fmt(x, digits=3):
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def table4_markdown(rows: list[dict], payloads, etas, gravity: str) -> str:
+    """The sweep laid out like the paper's Table 4, with the paper's figures beside ours."""
+    lines = [
+        f"# Time–energy trade-off (gravity {gravity})",
+        "",
+        "Ours: duration T (s) and energy E = ∫ Σ (τᵢ/τ̄ᵢ)² dt (s) of the verified jerk-limited plan. "
+        "The paper's energy unit is not stated (its Table 4 says kg/m), so compare trends, not energy values.",
+        "",
+        "| payload | method | η₁ | T ours | E ours | verified | T paper | E paper |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+    for payload in payloads:
+        paper = PAPER_TABLE4.get(float(payload), {})
+        for eta in sorted(etas, reverse=True):
+            r = _find(rows, "optimal", payload, eta)
+            name = {1.0: "time-optimal", 0.0: "energy-optimal"}.get(eta, "time–energy")
+            pt, pe = paper.get(eta, (None, None))
+            lines.append(f"| {payload:g} kg | {name} | {eta:g} | {_fmt(r and r['time_s'])} | "
+                         f"{_fmt(r and r['energy'], 4)} | {'yes' if r and r['verified'] else 'no'} | "
+                         f"{_fmt(pt)} | {_fmt(pe)} |")
+            if r and r["status"] == "invalid input":
+                notes.append(f"- {payload:g} kg, η₁ = {eta:g}: refused — {r['message']}")
+        m = _find(rows, "manual", payload)
+        pt, pe = paper.get("manual", (None, None))
+        lines.append(f"| {payload:g} kg | manual operation | — | {_fmt(m and m['time_s'])} | "
+                     f"{_fmt(m and m['energy'], 4)} | {'yes' if m and m['verified'] else 'no'} | {_fmt(pt)} | {_fmt(pe)} |")
+        times = [r["time_s"] for r in rows if r["method"] == "optimal" and r["payload_kg"] == payload
+                 and not math.isnan(r["time_s"])]
+        if len(times) >= 2:
+            spread = max(times) / min(times) - 1
+            if spread < FLAT_TOLERANCE:
+                notes.append(f"- {payload:g} kg: **the trade-off is flat** — T moves {100 * spread:.2f} % over η₁ "
+                             "(the energy optimum is the time optimum here, or the energy term is negligible).")
+            else:
+                notes.append(f"- {payload:g} kg: T moves {100 * spread:.1f} % over η₁.")
+    lines += ["", "## Notes", "", *notes, ""]
+    lines += ["## Jerk limit (η₁ = 0.5 where swept): jerk-limited vs jerk-free vs one-pass", "",
+              "| payload | method | T (s) | peak velocity | peak acceleration | peak jerk | verified |",
+              "|---|---|---|---|---|---|---|"]
+    for payload in payloads:
+        for method in ("optimal", "jerk-free", "one-pass"):
+            r = _find(rows, method, payload, 0.5)
+            if r is None or "peak_jerk_ratio" not in r:
+                continue
+            lines.append(f"| {payload:g} kg | {method} | {_fmt(r['time_s'])} | {100 * r['peak_velocity_ratio']:.0f} % | "
+                         f"{100 * r['peak_acceleration_ratio']:.0f} % | {100 * r['peak_jerk_ratio']:.0f} % | "
+                         f"{'yes' if r['verified'] else 'no'} |")
+    lines += ["", "Peaks are fractions of each joint's limit, worst joint, measured on the 100 Hz samples.", ""]
+    return "\n".join(lines)
+
+
+def tradeoff_png(rows: list[dict], payloads, path: Path) -> None:
+    """T against E per payload: the optimal rows (the front, labelled by η₁) and the manual baseline."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
+    for k, payload in enumerate(payloads):
+        color = f"C{k}"
+        opt = sorted((r for r in rows if r["method"] == "optimal" and r["payload_kg"] == payload
+                      and not math.isnan(r["time_s"])), key=lambda r: r["eta"])
+        if opt:
+            ax.plot([r["energy"] for r in opt], [r["time_s"] for r in opt], "o-", color=color,
+                    label=f"{payload:g} kg, optimal")
+            for r in opt:
+                ax.annotate(f"η₁={r['eta']:g}", (r["energy"], r["time_s"]), fontsize=7, xytext=(3, 3),
+                            textcoords="offset points")
+        m = _find(rows, "manual", payload)
+        if m:
+            ax.plot([m["energy"]], [m["time_s"]], "s", color=color, mfc="none", ms=9, label=f"{payload:g} kg, manual")
+    ax.set_xlabel("energy E = ∫ Σ (τ/τ̄)² dt  [s]")
+    ax.set_ylabel("duration T  [s]")
+    ax.set_title("Time–energy trade-off (Pareto front per payload)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
