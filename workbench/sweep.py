@@ -228,9 +228,11 @@ def tradeoff_png(rows: list[dict], payloads, path: Path) -> None:
         if opt:
             ax.plot([r["energy"] for r in opt], [r["time_s"] for r in opt], "o-", color=color,
                     label=f"{payload:g} kg, optimal")
+            labels: dict[tuple[float, float], list[str]] = {}  # coinciding points share one label
             for r in opt:
-                ax.annotate(f"η₁={r['eta']:g}", (r["energy"], r["time_s"]), fontsize=7, xytext=(3, 3),
-                            textcoords="offset points")
+                labels.setdefault((round(r["energy"], 4), round(r["time_s"], 3)), []).append(f"{r['eta']:g}")
+            for (e, t), etas in labels.items():
+                ax.annotate("η₁=" + ", ".join(etas), (e, t), fontsize=7, xytext=(3, 3), textcoords="offset points")
         m = _find(rows, "manual", payload)
         if m:
             ax.plot([m["energy"]], [m["time_s"]], "s", color=color, mfc="none", ms=9, label=f"{payload:g} kg, manual")
