@@ -20,6 +20,13 @@ DEFAULT_SCENARIO = "lift"
 
 def _plan_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan one trajectory headless and print a summary")
+    _plan_options(p)
+    p.add_argument("--out", type=Path, help="write the trajectory JSON here")
+    p.add_argument("--csv", type=Path, help="write the samples as CSV here")
+
+
+def _plan_options(p: argparse.ArgumentParser) -> None:
+    """Options shared by every command that plans one request."""
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name or scenario JSON file")
     p.add_argument("--payload", type=float, help="payload in kg (overrides the scenario)")
     p.add_argument("--eta", type=float, help="time/energy weight η₁ in [0, 1]")
@@ -28,8 +35,6 @@ def _plan_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-jerk", action="store_true", help="do not limit joint jerk")
     p.add_argument("--ignore-torque", action="store_true", help="drop the torque limits")
     p.add_argument("--jerk-method", choices=JERK_METHODS, help="scp (default) or the paper's one-pass")
-    p.add_argument("--out", type=Path, help="write the trajectory JSON here")
-    p.add_argument("--csv", type=Path, help="write the samples as CSV here")
 
 
 def _sweep_parser(sub: argparse._SubParsersAction) -> None:
@@ -41,6 +46,36 @@ def _sweep_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--grid", type=int, help="number of path segments N")
     p.add_argument("--workers", type=int, help="parallel plans (default: one per core)")
     p.add_argument("--out", type=Path, default=Path("sweep"), help="output directory (default ./sweep)")
+
+
+def _replay_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("export-replay", help="plan and write a self-contained HTML replay of the animation")
+    _plan_options(p)
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second of the recording")
+    p.add_argument("--out", type=Path, default=Path("replay.html"), help="output HTML file (default ./replay.html)")
+
+
+def run_export_replay(args: argparse.Namespace) -> int:
+    from workbench.planner.pipeline import plan
+    from workbench.replay import write_replay
+    from workbench.robot import load_robot
+
+    try:
+        request = build_request(args)
+    except RequestError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if not args.out.parent.is_dir():
+        print(f"error: cannot write {args.out}: no such directory {args.out.parent}", file=sys.stderr)
+        return 2
+    robot = load_robot()
+    outcome = plan(request, robot)
+    if not outcome.ok:
+        print(f"error: {outcome.status.value}: {outcome.message}", file=sys.stderr)
+        return outcome.status.exit_code
+    write_replay(outcome, robot, args.out, fps=args.fps)
+    print(f"wrote {args.out} ({outcome.time_s:.2f} s of motion); open it in any browser")
+    return 0
 
 
 def _numbers(text: str, name: str) -> list[float]:
@@ -172,11 +207,12 @@ def main(argv: list[str] | None = None) -> int:
     s.add_argument("--scenario", default=DEFAULT_SCENARIO, help="built-in scenario name or scenario JSON file")
     _plan_parser(sub)
     _sweep_parser(sub)
+    _replay_parser(sub)
     args = parser.parse_args(argv)
     if args.command is None:
         args = parser.parse_args(["serve", *(argv or [])])
     np.set_printoptions(precision=4, suppress=True)
-    commands = {"plan": run_plan, "sweep": run_sweep, "serve": run_serve}
+    commands = {"plan": run_plan, "sweep": run_sweep, "export-replay": run_export_replay, "serve": run_serve}
     return commands[args.command](args)
 
 

@@ -1,0 +1,51 @@
+"""An exported replay plays from disk in a real headless browser, without Python behind it."""
+
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
+
+
+@pytest.mark.browser
+def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+
+    out = tmp_path / "replay.html"
+    proc = subprocess.run([sys.executable, "-m", "workbench", "export-replay", "--grid", "100", "--fps", "20",
+                           "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert out.stat().st_size > 100_000  # the viewer is embedded, not linked
+    ARTIFACTS.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=shutil.which("chromium"), headless=True,
+            args=["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
+                  "--disable-component-update", "--no-first-run"],
+        )
+        try:
+            page = browser.new_page(viewport={"width": 900, "height": 600})
+            page.goto(out.as_uri())
+            page.wait_for_selector("canvas", timeout=60_000)
+            shots = []
+            for k in range(2):
+                time.sleep(4)
+                path = ARTIFACTS / f"replay_{k}.png"
+                page.screenshot(path=str(path))
+                shots.append(np.asarray(Image.open(path).convert("L"), float))
+        finally:
+            browser.close()
+    # The scene is drawn (not blank) and it changed between the two moments: the arm moved.
+    # Only the 3D view counts: not the playback bar at the bottom or the notice at the top left.
+    view = [shot[:-80].copy() for shot in shots]
+    for v in view:
+        v[:170, :340] = 0
+    assert view[0].std() > 10
+    changed = np.abs(view[0] - view[1]) > 20
+    assert changed.mean() > 0.002, changed.mean()

@@ -1,0 +1,69 @@
+"""Shareable replays: a plan's animation as one self-contained HTML file.
+
+A private viser server (loopback, free port) builds the scene — the excavator
+from the URDF, the ground, the bucket path, a tip marker — and records every
+pose update with viser's scene serializer, a sleep between frames. The
+serializer's HTML embeds viser's prebuilt client and the recording, so the file
+plays (with its own play/scrub bar) in any browser without Python.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+import numpy as np
+
+from workbench.kinematics import tip_pose
+from workbench.planner.pipeline import PlanOutcome
+from workbench.robot import RobotModel
+
+DEFAULT_FPS = 30.0
+
+
+def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FPS) -> str:
+    """The animation of ``outcome`` (which must hold a trajectory) as an HTML document."""
+    import viser
+    import yourdfpy
+    from viser.extras import ViserUrdf
+
+    if outcome.trajectory is None:
+        raise ValueError(f"no trajectory to replay: {outcome.message}")
+    with contextlib.redirect_stdout(io.StringIO()):  # no banner: this server is never visited
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        server.scene.set_up_direction("+z")
+        server.scene.add_grid("/ground", width=8.0, height=8.0, cell_size=0.5, position=(1.0, 0.0, 0.0))
+        urdf = ViserUrdf(server, yourdfpy.URDF.load(str(robot.urdf_path)), root_node_name="/excavator")
+        curve = outcome.path.cartesian(np.linspace(0.0, 1.0, 200))
+        points = np.stack([curve[:, 0], np.zeros(len(curve)), curve[:, 1]], axis=1)
+        server.scene.add_line_segments(
+            "/path", np.stack([points[:-1], points[1:]], axis=1), colors=(40, 120, 220), line_width=3.0
+        )
+        tip = server.scene.add_icosphere("/tip", radius=0.04, color=(220, 40, 40))
+        traj = outcome.trajectory
+        times = np.arange(0.0, traj.duration + 1.0 / fps, 1.0 / fps)
+        q = traj.at(np.minimum(times, traj.duration))[0]
+        tips = tip_pose(robot, q)
+        urdf.update_cfg(q[0])
+        tip.position = (tips[0, 0], 0.0, tips[0, 1])
+        serializer = server.get_scene_serializer()
+        for qk, pk in zip(q, tips):
+            urdf.update_cfg(qk)
+            tip.position = (pk[0], 0.0, pk[1])
+            serializer.insert_sleep(1.0 / fps)
+        serializer.insert_sleep(1.0)  # hold the final pose before the loop restarts
+        return serializer.as_html()
+    finally:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+
+
+def write_replay(outcome: PlanOutcome, robot: RobotModel, path: str | Path, fps: float = DEFAULT_FPS) -> Path:
+    """Write the replay HTML to ``path`` and return it."""
+    from workbench.export import write_text_atomically
+
+    path = Path(path)
+    write_text_atomically(path, replay_html(outcome, robot, fps))
+    return path
