@@ -10,34 +10,14 @@ single ``cp.SOC(..., axis=0)``.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from workbench.limits import MidpointRows
-from workbench.planner.problem import JerkModel, PlanningProblem
+from workbench.planner.problem import JerkModel, PlanningProblem, SolveResult
 
 CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 200}
-
-
-@dataclass(frozen=True)
-class SolveResult:
-    """One convex solve.
-
-    Attributes:
-        b: (N+1,) ṡ² on the grid (1/s²), or None if the solver found no solution.
-        status: "optimal", "inaccurate", "infeasible" or "failed".
-        iterations: interior-point iterations.
-        seconds: wall time of build and solve.
-        message: the solver's own status text.
-    """
-
-    b: np.ndarray | None
-    status: str
-    iterations: int
-    seconds: float
-    message: str
 
 
 def _b_maps(n: int, ds: np.ndarray, beta: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -58,8 +38,14 @@ def _row_matrix(rows: MidpointRows, to_a, to_mid, scale=None):
     return sp.csr_matrix(sp.vstack(blocks)), (rows.offset / scale).T.ravel()
 
 
-def solve(problem: PlanningProblem, jerk: JerkModel | None = None, b_scale: float | None = None) -> SolveResult:
-    """Solve the problem (with the given convex jerk rows, if any) with Clarabel."""
+def solve(
+    problem: PlanningProblem, jerk: JerkModel | None = None, b_scale: float | None = None, warm_start=None
+) -> SolveResult:
+    """Solve the problem (with the given convex jerk rows, if any) with Clarabel.
+
+    ``warm_start`` is accepted for a uniform back-end signature and ignored:
+    Clarabel's interior-point method has no warm start.
+    """
     import cvxpy as cp  # only this back end needs cvxpy
 
     start = time.perf_counter()

@@ -24,7 +24,7 @@ from workbench.config import PlanRequest, RequestError
 from workbench.dynamics import ArmDynamics, path_dynamics
 from workbench.limits import JerkRows, MidpointRows, acceleration_rows, torque_rows, velocity_bound
 from workbench.path import JointPath, PathError, joint_path
-from workbench.planner.problem import JerkModel, PlanningProblem
+from workbench.planner.problem import JerkModel, PlanningProblem, SolveResult
 from workbench.robot import JointLimits, RobotModel
 from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
 from workbench.verify import Verification, verify
@@ -180,17 +180,42 @@ def tightened_jerk_scale(
     return scale / np.where(excess > 1.0, excess / JERK_MARGIN, 1.0)
 
 
-def _backend(name: str):
+BACKENDS = ("banded", "clarabel")
+DEFAULT_BACKEND = "banded"
+REFERENCE_BACKEND = "clarabel"
+
+
+def _backend(name: str) -> Callable[..., SolveResult]:
+    """The solve function of a back end; cvxpy is imported only for Clarabel."""
+    if name == "banded":
+        from workbench.planner import banded_backend
+
+        return banded_backend.solve
     if name == "clarabel":
         from workbench.planner import clarabel_backend
 
         return clarabel_backend.solve
-    raise RequestError(f"backend: unknown {name!r}, expected 'clarabel'")
+    raise RequestError(f"backend: unknown {name!r}, expected one of {BACKENDS}")
 
 
-def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> PlanOutcome:
-    """Plan, time and verify ``request`` on ``robot``; see :class:`PlanOutcome`."""
+def plan(request: PlanRequest, robot: RobotModel, backend: str = DEFAULT_BACKEND) -> PlanOutcome:
+    """Plan, time and verify ``request`` on ``robot``; see :class:`PlanOutcome`.
+
+    If a back end other than the reference fails or its plan does not verify,
+    the plan is redone with the reference (Clarabel) and the message says so;
+    ``plan_time_s`` then covers both attempts.
+    """
     start = time.perf_counter()
+    outcome = _plan_with(request, robot, backend, start)
+    if backend == REFERENCE_BACKEND or outcome.status not in (PlanStatus.SOLVER_FAILED, PlanStatus.NOT_VERIFIED):
+        return outcome
+    retry = _plan_with(request, robot, REFERENCE_BACKEND, start)
+    note = f"{backend} back end: {outcome.message}; fell back to {REFERENCE_BACKEND}"
+    return replace(retry, message=f"{retry.message} ({note})")
+
+
+def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: float) -> PlanOutcome:
+    """:func:`plan` with one back end; ``start`` is when the request arrived (perf_counter)."""
     try:
         request = request.validate()
         solve = _backend(backend)
@@ -215,10 +240,10 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> 
         return SolverReport(backend, last_status, stats["iterations"], stats["scp"], time.perf_counter() - start,
                             stats["solves"], history)
 
-    def run(current: PlanningProblem, model: JerkModel | None) -> np.ndarray | PlanOutcome:
-        """One convex solve; an outcome (failure) if it found no solution."""
+    def run(current: PlanningProblem, model: JerkModel | None, warm: np.ndarray | None = None) -> np.ndarray | PlanOutcome:
+        """One convex solve (warm-started from ``warm`` where the back end can); an outcome if it failed."""
         nonlocal last_status
-        result = solve(current, model)
+        result = solve(current, model, warm_start=warm)
         stats["solves"] += 1
         stats["iterations"] += result.iterations
         last_status = result.status
@@ -243,7 +268,7 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = "clarabel") -> 
             if stats["solves"] >= MAX_SOLVES:
                 break
             model = JerkModel.linearised(current.jerk, b, current.ds, scale, frozen=one_pass)
-            b = run(current, model)
+            b = run(current, model, warm=b)
             if isinstance(b, PlanOutcome):
                 return b
             stats["scp"] += 1

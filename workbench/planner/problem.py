@@ -111,3 +111,22 @@ class JerkModel:
         # gap_r = (Δt_{r−1} + Δt_r)/2 with Δt_{−1} = Δt_N = 0.
         w = sp.diags([np.full(n, 0.5), np.full(n, 0.5)], [0, -1], shape=(n + 1, n))
         return cls(rows, gap, sp.csr_matrix(w @ d_dt), b_ref, scale)
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """One convex solve.
+
+    Attributes:
+        b: (N+1,) ṡ² on the grid (1/s²), or None if the solver found no solution.
+        status: "optimal", "inaccurate", "infeasible" or "failed".
+        iterations: interior-point iterations.
+        seconds: wall time of build and solve.
+        message: the solver's own status text.
+    """
+
+    b: np.ndarray | None
+    status: str
+    iterations: int
+    seconds: float
+    message: str

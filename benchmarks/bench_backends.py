@@ -1,0 +1,160 @@
+"""Solve time and Newton/IPM iterations: banded back end vs Clarabel, and toppra, on the ``lift`` task.
+
+For each grid N and η₁ the script times, as medians of repeated runs:
+
+- the jerk-free solve, and one jerk pass (jerk rows linearised at Clarabel's
+  jerk-free optimum; the same :class:`JerkModel` for both back ends), for the banded
+  interior-point back end and for the Clarabel reference (wall time of
+  build + solve, as a caller waits for it);
+- toppra 0.6.10's time-optimal solve (velocity and acceleration limits only, its
+  default seidel solver, ``compute_parameterization``) on the same joint path
+  (the same cubic spline knots) and limits, next to the banded back end on the
+  same problem (η₁ = 1, torque ignored, no jerk).
+
+The ``agree`` column is (f_banded − f_clarabel)/f_clarabel of the objectives reached;
+a status other than "optimal" is flagged as [banded/clarabel]. The machine may be
+shared: medians, not means.
+
+Run: ``cd /work/main && PYTHONPATH=. python benchmarks/bench_backends.py [--grids 200 1000 4000] [--runs 5]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import statistics
+import time
+import warnings
+
+import numpy as np
+
+from workbench.config import load_scenario
+from workbench.path import joint_path
+from workbench.planner import banded_backend, clarabel_backend
+from workbench.planner.pipeline import build_problem
+from workbench.planner.problem import JerkModel
+from workbench.robot import load_robot
+
+
+def timed(solve, runs: int):
+    """(median seconds, median iterations, last result) of ``runs`` calls of ``solve()``."""
+    seconds, iterations, result = [], [], None
+    for _ in range(runs):
+        start = time.perf_counter()
+        result = solve()
+        seconds.append(time.perf_counter() - start)
+        iterations.append(result.iterations)
+    return statistics.median(seconds), statistics.median(iterations), result
+
+
+def toppra_solve(path, limits, grid: int, runs: int):
+    """Median seconds of toppra's parameterisation and the duration of its trajectory (s)."""
+    import toppra
+    import toppra.algorithm as algo
+    from toppra import constraint
+
+    logging.getLogger("toppra").setLevel(logging.WARNING)
+    knots = path.spline.x
+    geometric = toppra.SplineInterpolator(knots, path.spline(knots))  # the same cubic spline q(s)
+    velocity = constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], axis=1))
+    acceleration = constraint.JointAccelerationConstraint(
+        np.stack([-limits.acceleration, limits.acceleration], axis=1),
+        discretization_scheme=constraint.DiscretizationType.Interpolation,
+    )
+    seconds = []
+    for _ in range(runs):
+        instance = algo.TOPPRA(
+            [velocity, acceleration],
+            geometric,
+            gridpoints=np.linspace(0, 1, grid + 1),
+            parametrizer="ParametrizeConstAccel",
+        )
+        start = time.perf_counter()
+        instance.compute_parameterization(0, 0)
+        seconds.append(time.perf_counter() - start)
+    return statistics.median(seconds), instance.compute_trajectory(0, 0).duration
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grids", type=int, nargs="+", default=[200, 1000, 4000])
+    parser.add_argument("--etas", type=float, nargs="+", default=[1.0, 0.5, 0.0])
+    parser.add_argument("--runs", type=int, default=5, help="runs per measurement (median)")
+    parser.add_argument(
+        "--clarabel-large-runs", type=int, default=3, help="Clarabel runs at grids ≥ --large (it takes seconds there)"
+    )
+    parser.add_argument("--large", type=int, default=4000)
+    parser.add_argument("--gravity", default="included", choices=["included", "compensated"])
+    args = parser.parse_args()
+    warnings.filterwarnings("ignore")  # cvxpy's "solution may be inaccurate"
+
+    robot = load_robot()
+    base = load_scenario("lift").updated(gravity=args.gravity)
+    limits = base.joint_limits(robot.limits)
+    path = joint_path(robot, np.array(base.waypoints))
+    print(
+        f"lift scenario, payload {base.payload_kg:g} kg, gravity {args.gravity}; "
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start"
+    )
+    print(
+        f"medians of {args.runs} runs (Clarabel: {args.clarabel_large_runs} runs at grids ≥ {args.large}); "
+        "time = build + solve wall time\n"
+    )
+    header = (
+        f"{'grid':>5} {'eta':>4} {'case':<9} {'banded ms':>10} {'it':>4} {'clarabel ms':>12} {'it':>4} "
+        f"{'banded/clarabel':>16} {'agree':>9}"
+    )
+    print(header)
+    print("-" * len(header))
+    for grid in args.grids:
+        clarabel_runs = args.clarabel_large_runs if grid >= args.large else args.runs
+        for eta in args.etas:
+            if args.gravity == "compensated" and eta == 0.0:
+                continue  # ill-posed (see PlanRequest.validate)
+            request = base.updated(grid=grid, eta=eta)
+            problem, _ = build_problem(robot, path, request, limits)
+            free = None
+            for case in ("jerk-free", "jerk pass"):
+                jerk = None
+                if case == "jerk pass":  # linearised at the reference's jerk-free b, as the pipeline does
+                    jerk = JerkModel.linearised(problem.jerk, free, problem.ds, np.ones((grid + 1, robot.dof)))
+                t_b, it_b, res_b = timed(lambda p=problem, j=jerk: banded_backend.solve(p, j), args.runs)
+                t_c, it_c, res_c = timed(lambda p=problem, j=jerk: clarabel_backend.solve(p, j), clarabel_runs)
+                if jerk is None:
+                    free = res_c.b if res_c.b is not None else res_b.b
+                agree = float("nan")
+                if res_b.b is not None and res_c.b is not None:
+                    f_b, f_c = problem.objective(res_b.b), problem.objective(res_c.b)
+                    agree = (f_b - f_c) / f_c
+                flags = (
+                    ""
+                    if (res_b.status, res_c.status) == ("optimal", "optimal")
+                    else f"  [{res_b.status}/{res_c.status}]"
+                )
+                print(
+                    f"{grid:>5} {eta:>4g} {case:<9} {1e3 * t_b:>10.1f} {it_b:>4g} {1e3 * t_c:>12.1f} {it_c:>4g} "
+                    f"{t_b / t_c:>16.3f} {agree:>+9.1e}{flags}"
+                )
+    print(
+        "\ntoppra (time-optimal: velocity + acceleration only) vs banded on the same problem "
+        "(η₁ = 1, torque ignored, no jerk)"
+    )
+    header = (
+        f"{'grid':>5} {'toppra ms':>10} {'banded ms':>10} {'banded/toppra':>14} {'T toppra s':>11} {'T banded s':>11}"
+    )
+    print(header)
+    print("-" * len(header))
+    for grid in args.grids:
+        t_top, duration = toppra_solve(path, limits, grid, args.runs)
+        request = base.updated(grid=grid, eta=1.0, ignore_torque=True)
+        problem, _ = build_problem(robot, path, request, limits)
+        t_b, _, res_b = timed(lambda p=problem: banded_backend.solve(p), args.runs)
+        print(
+            f"{grid:>5} {1e3 * t_top:>10.1f} {1e3 * t_b:>10.1f} {t_b / t_top:>14.2f} {duration:>11.4f} "
+            f"{problem.time_and_energy(res_b.b)[0]:>11.4f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
