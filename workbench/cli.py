@@ -35,6 +35,8 @@ def _plan_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-jerk", action="store_true", help="do not limit joint jerk")
     p.add_argument("--ignore-torque", action="store_true", help="drop the torque limits")
     p.add_argument("--jerk-method", choices=JERK_METHODS, help="scp (default) or the paper's one-pass")
+    p.add_argument("--backend", choices=("banded", "clarabel"), default="banded",
+                   help="convex solver: banded interior point (default) or cvxpy + Clarabel (the reference)")
 
 
 def _sweep_parser(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +47,7 @@ def _sweep_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--gravity", choices=GRAVITY_SETTINGS, help="torque limits and energy on τ or on τ − g")
     p.add_argument("--grid", type=int, help="number of path segments N")
     p.add_argument("--workers", type=int, help="parallel plans (default: one per core)")
+    p.add_argument("--backend", choices=("banded", "clarabel"), default="banded", help="convex solver")
     p.add_argument("--out", type=Path, default=Path("sweep"), help="output directory (default ./sweep)")
 
 
@@ -69,7 +72,7 @@ def run_export_replay(args: argparse.Namespace) -> int:
         print(f"error: cannot write {args.out}: no such directory {args.out.parent}", file=sys.stderr)
         return 2
     robot = load_robot()
-    outcome = plan(request, robot)
+    outcome = plan(request, robot, backend=args.backend)
     if not outcome.ok:
         print(f"error: {outcome.status.value}: {outcome.message}", file=sys.stderr)
         return outcome.status.exit_code
@@ -106,7 +109,7 @@ def run_sweep(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = sweep.run_sweep(base, payloads, etas, workers=args.workers)
+    rows = sweep.run_sweep(base, payloads, etas, backend=args.backend, workers=args.workers)
     sweep.write_csv(rows, args.out / "sweep.csv")
     (args.out / "sweep.md").write_text(sweep.table4_markdown(rows, payloads, etas, base.gravity))
     sweep.tradeoff_png(rows, payloads, args.out / "tradeoff.png")
@@ -170,7 +173,7 @@ def run_plan(args: argparse.Namespace) -> int:
             print(f"error: cannot write {target}: no such directory {target.parent}", file=sys.stderr)
             return 2
     robot = load_robot()
-    outcome = plan(request, robot)
+    outcome = plan(request, robot, backend=args.backend)
     text = summary(outcome, robot.joint_names)
     print(text if outcome.ok else text.replace("status:", "error:", 1), file=sys.stdout if outcome.ok else sys.stderr)
     if outcome.status is not PlanStatus.OK:

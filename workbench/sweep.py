@@ -116,7 +116,7 @@ def refused_row(job: Job, reason: str) -> dict:
             "status": "invalid input", "message": reason}
 
 
-def run_sweep(base: PlanRequest, payloads, etas, backend: str = "clarabel", workers: int | None = None,
+def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", workers: int | None = None,
               progress=sys.stderr) -> list[dict]:
     """Plan all jobs in parallel across cores, with a progress bar; rows in job order."""
     jobs = jobs_for(base, payloads, etas, backend)

@@ -255,48 +255,40 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
         return replace(base, status=PlanStatus.SOLVER_FAILED, message=f"solver failed: {result.message}",
                        solver=report())
 
-    def converge(
-        current: PlanningProblem, b: np.ndarray | None, scale: np.ndarray, max_passes: int = MAX_SOLVES
-    ) -> np.ndarray | PlanOutcome:
-        """Jerk-free solve (if no b yet), then jerk passes until the cost settles."""
-        if b is None or current.jerk is None:
-            b = run(replace(current, jerk=None), None)
-            if current.jerk is None or isinstance(b, PlanOutcome):
-                return b
-        one_pass = request.jerk_method == "one-pass"
-        for _ in range(max_passes):
-            if stats["solves"] >= MAX_SOLVES:
-                break
-            model = JerkModel.linearised(current.jerk, b, current.ds, scale, frozen=one_pass)
-            b = run(current, model, warm=b)
-            if isinstance(b, PlanOutcome):
-                return b
-            stats["scp"] += 1
-            history.append(current.objective(b))
-            if one_pass or (len(history) >= 2 and history[-2] - history[-1] <= SCP_TOLERANCE * abs(history[-1])):
-                return b
-        return b
-
-    current = problem
-    scale = np.ones((problem.n_segments + 1, robot.dof))
-    b = None
-    max_passes = MAX_SOLVES
-    while True:
-        b = converge(current, b, scale, max_passes)
-        if isinstance(b, PlanOutcome):
-            return b
+    def check(b: np.ndarray) -> tuple[TimedTrajectory, Samples, Verification]:
         traj = timed_trajectory(path, problem.s, b, smooth=request.jerk)
         samples = traj.sample(request.sample_rate_hz, dynamics)
         ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian,
                      check_torque=not request.ignore_torque, check_jerk=request.jerk)
-        if ver.passed or request.jerk_method == "one-pass" or stats["solves"] >= MAX_SOLVES:
+        return traj, samples, ver
+
+    current = problem
+    scale = np.ones((problem.n_segments + 1, robot.dof))
+    one_pass = request.jerk_method == "one-pass"
+    b = run(replace(current, jerk=None), None)  # jerk-free: the plan itself, or the first linearisation point
+    while not isinstance(b, PlanOutcome):
+        if current.jerk is not None:
+            model = JerkModel.linearised(current.jerk, b, current.ds, scale, frozen=one_pass)
+            b = run(current, model, warm=b)
+            if isinstance(b, PlanOutcome):
+                break
+            stats["scp"] += 1
+            history.append(current.objective(b))
+        traj, samples, ver = check(b)
+        settled = current.jerk is None or (
+            len(history) >= 2 and abs(history[-2] - history[-1]) <= SCP_TOLERANCE * abs(history[-1])
+        )
+        if (ver.passed and settled) or one_pass or stats["solves"] >= MAX_SOLVES:
             break
-        # The continuous trajectory exceeded a limit somewhere: tighten there and solve again.
-        if request.jerk:
-            scale = tightened_jerk_scale(scale, traj, samples, ver.jerk_ratio)
-        current = tightened(current, ver.ratios)
-        history.append(float("nan"))  # marks a tightening
-        max_passes = 1  # near the answer already: verify after every pass from now on
+        if not ver.passed:
+            # The continuous trajectory exceeded a limit somewhere: tighten there and go on.
+            if current.jerk is not None:
+                scale = tightened_jerk_scale(scale, traj, samples, ver.jerk_ratio)
+            current = tightened(current, ver.ratios)
+            if current.jerk is None:
+                b = run(current, None)
+    if isinstance(b, PlanOutcome):
+        return b
 
     time_s, energy = traj.duration, samples_energy(samples, traj.duration, limits, request, dynamics)
     out = replace(base, status=PlanStatus.OK, b=b, trajectory=traj, samples=samples, verification=ver, time_s=time_s, energy=energy,
