@@ -1,0 +1,20 @@
+"""Fixtures shared by the test modules (kept generic; module-specific ones live in their modules)."""
+
+from __future__ import annotations
+
+import pytest
+
+from workbench.config import PlanRequest, load_scenario
+from workbench.robot import RobotModel, load_robot
+
+
+@pytest.fixture(scope="session")
+def robot() -> RobotModel:
+    """The bundled excavator, loaded once."""
+    return load_robot()
+
+
+@pytest.fixture
+def lift_request() -> PlanRequest:
+    """The built-in ``lift`` scenario."""
+    return load_scenario("lift")

@@ -1,0 +1,476 @@
+"""The browser workbench in-process: a real viser server on a free port, no browser.
+
+The tests call the workbench's own callback methods (what the GUI callbacks call)
+and read back its state and the viser handles it writes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+import viser
+
+from workbench.app import state as st
+from workbench.app.playback import Clock
+from workbench.app.plots import plot_arrays
+from workbench.app.replanner import Replanner
+from workbench.app.scene import FAULT_COLOR
+from workbench.app.server import is_loopback, url_for
+from workbench.app.view import plan_view, task_to_world, world_to_task
+from workbench.app.workbench import Workbench
+from workbench.config import PlanRequest, RequestError, load_scenario
+from workbench.export import FORMAT
+from workbench.planner.pipeline import PlanOutcome, PlanStatus, plan
+
+TIMEOUT = 120.0
+
+
+def fast(request: PlanRequest, **changes) -> PlanRequest:
+    """Small grid, torque limits that make the payload matter (Table 3's, on τ − g)."""
+    return request.updated(**{"grid": 100, "gravity": "compensated", **changes})
+
+
+@pytest.fixture
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture
+def make_workbench(server, robot):
+    made = []
+
+    def make(request: PlanRequest, **kwargs) -> Workbench:
+        wb = Workbench(server, request, robot=robot, fps=10.0, **kwargs)
+        made.append(wb)
+        wb.start()
+        assert wb.wait_published(1, TIMEOUT)
+        assert wb.wait_idle(TIMEOUT)
+        return wb
+
+    yield make
+    for wb in made:
+        wb.close()
+
+
+def duration_in(markdown: str) -> float:
+    return float(re.search(r"Duration: (\d+\.\d+) s", markdown).group(1))
+
+
+def plot_data(wb: Workbench) -> dict[str, tuple[np.ndarray, ...]]:
+    return {kind: tuple(np.array(a) for a in handle.data) for kind, handle in wb.plots.handles.items()}
+
+
+# -- the workbench as a whole --------------------------------------------------------------
+
+
+def test_first_plan_is_on_screen_at_start(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request))
+    assert wb.view is not None and wb.fault is None
+    assert wb.view.outcome.ok
+    assert duration_in(wb.panels.readout.content) == pytest.approx(wb.view.duration, abs=0.006)
+    assert "Verification: passed" in wb.panels.readout.content
+    assert "jerk-loop iterations" in wb.panels.readout.content
+    data = plot_data(wb)
+    assert set(data) == {"velocity", "acceleration", "jerk", "effort"}
+    assert all(len(d) == 14 and len(d[0]) == len(wb.view.t) for d in data.values())
+    assert not wb.panels.busy.visible
+    assert wb.panels.status.content.startswith("Ready")
+    assert wb.panels.time.max == pytest.approx(round(wb.view.duration, 2))
+
+
+def test_payload_change_replans_and_updates_plots_and_readout(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, payload_kg=70.0))
+    before_readout, before_plots, before = wb.panels.readout.content, plot_data(wb), wb.view
+    count = wb.published
+    wb.set_option("payload_kg", 300.0)
+    assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+    assert wb.view is not before and wb.view.outcome.request.payload_kg == 300.0
+    assert wb.view.duration > before.duration + 0.5  # the heavier load is slower under Table 3's torques
+    assert duration_in(wb.panels.readout.content) == pytest.approx(wb.view.duration, abs=0.006)
+    assert wb.panels.readout.content != before_readout and "payload 300 kg" in wb.panels.readout.content
+    after = plot_data(wb)
+    assert len(after["effort"][0]) != len(before_plots["effort"][0])  # a longer clock
+    assert wb.panels.payload.value == 300.0  # the shared widget shows the shared state
+
+
+def test_unreachable_waypoint_keeps_last_good_plan_and_marks_the_handle(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request))
+    good, readout, plots = wb.view, wb.panels.readout.content, plot_data(wb)
+    count = wb.published
+    wb.drag_waypoint(0, np.array([1.0, 0.0, -1.0]), "start")
+    wb.drag_waypoint(0, np.array([3.5, 0.0, 0.0]), "update")
+    wb.drag_waypoint(0, np.array([3.5, 0.0, 0.0]), "end")
+    assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+    assert wb.view is good  # the last good plan stays on screen ...
+    assert wb.panels.readout.content == readout
+    now = plot_data(wb)
+    assert all(np.array_equal(a, b) for k in plots for a, b in zip(now[k][:-1], plots[k][:-1]))  # all but the cursor
+    assert wb.player.clock.duration == pytest.approx(good.duration)  # ... and keeps playing
+    fault = wb.fault
+    assert fault is not None and fault.status == PlanStatus.UNREACHABLE.value
+    assert "waypoint 1" in fault.message and "out of reach" in fault.message
+    assert fault.waypoints == {0}
+    assert wb.panels.status.content.count("waypoint 1") >= 1 and "last good plan" in wb.panels.status.content
+    handle = wb.scene._handles[0]
+    assert tuple(handle.dot.color) == FAULT_COLOR and handle.label.text.startswith("⚠")
+    assert tuple(wb.scene._handles[1].dot.color) != FAULT_COLOR
+    # The state holds what the user asked for; moving it back clears the fault.
+    assert wb.state.request.waypoints[0][:2] == (3.5, 0.0)
+    count = wb.published
+    x, z, _ = lift_request.waypoints[0]
+    wb.drag_waypoint(0, task_to_world([[x, z, 0.0]])[0], "end")
+    assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+    assert wb.fault is None and wb.view is not good
+    assert tuple(wb.scene._handles[0].dot.color) != FAULT_COLOR
+
+
+def test_infeasible_payload_is_reported_and_the_plan_stays(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, gravity="included"))
+    good, count = wb.view, wb.published
+    wb.set_option("payload_kg", 1000.0)
+    assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+    assert wb.view is good
+    assert wb.fault.status == PlanStatus.INFEASIBLE.value and "too heavy" in wb.fault.message
+    assert "payload 1000" in wb.fault.body()
+    assert "too heavy" in wb.panels.status.content
+
+
+def test_bad_setting_and_planner_crash_do_not_stop_the_server(server, robot, lift_request):
+    calls = []
+
+    def flaky(request, backend):
+        calls.append(request)
+        if request.payload_kg == 13.0:
+            raise RuntimeError("boom")
+        return plan(request, robot, backend=backend)
+
+    wb = Workbench(server, fast(lift_request, jerk=False), robot=robot, plan_fn=flaky, fps=10.0)
+    try:
+        wb.start()
+        assert wb.wait_published(1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+        good = wb.view
+        wb.set_option("payload_kg", 13.0)
+        assert wb.wait_idle(TIMEOUT)
+        assert wb.view is good and "planner error" in wb.fault.message
+        wb.set_option("payload_kg", 70.0)  # the first state again: from the cache, no solve
+        assert wb.wait_idle(TIMEOUT) and wb.fault is None and len(calls) == 2
+        good = wb.view
+        wb.set_option("eta", 0.0)  # ill-posed with gravity compensated: rejected with a reason
+        assert wb.wait_idle(TIMEOUT)
+        assert wb.view is good and wb.fault.status == PlanStatus.INVALID_INPUT.value and "ill-posed" in wb.fault.message
+        wb.remove_waypoint()
+        wb.remove_waypoint()
+        wb.remove_waypoint()  # the third leaves one waypoint: refused, nothing else happens
+        assert len(wb.state.request.waypoints) == 2
+        wb.set_option("eta", 0.5)
+        wb.set_option("payload_kg", 20.0)
+        assert wb.wait_idle(TIMEOUT)
+        assert wb.fault is None and wb.view.outcome.request.payload_kg == 20.0
+        assert len(wb.scene._handles) == 2
+    finally:
+        wb.close()
+
+
+def test_racing_edits_end_on_the_newest_state(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, jerk=False))
+    stats0 = wb.replanner.stats.solves
+    threads = [threading.Thread(target=wb.set_option, args=("payload_kg", float(p))) for p in range(100, 130)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    wb.set_option("payload_kg", 150.0)
+    assert wb.wait_idle(TIMEOUT)
+    assert wb.state.request.payload_kg == 150.0
+    assert wb.view.outcome.request.payload_kg == 150.0  # the plan on screen is the newest state's
+    assert wb.replanner.stats.solves - stats0 < 31  # superseded requests were never solved
+
+
+def test_preview_while_dragging_then_full_grid_on_release(make_workbench, lift_request):
+    wb = make_workbench(lift_request.updated(grid=400, jerk=False))
+    assert wb.view.outcome.request.grid == 400 and not wb.view.preview
+    x, z, _ = lift_request.waypoints[1]
+    count = wb.published
+    wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "start")
+    wb.drag_waypoint(1, task_to_world([[x + 0.05, z, 0]])[0], "update")
+    assert wb.wait_published(count + 1, TIMEOUT)
+    assert wb.last_job.preview and wb.last_job.request.grid == 200
+    assert wb.wait_idle(TIMEOUT)
+    assert wb.view.preview and "(preview)" in wb.panels.readout.content
+    wb.drag_waypoint(1, task_to_world([[x + 0.05, z, 0]])[0], "end")
+    assert wb.wait_idle(TIMEOUT)
+    assert not wb.view.preview and wb.view.outcome.request.grid == 400
+    assert wb.view.outcome.request.waypoints[1][:2] == pytest.approx((x + 0.05, z))
+
+
+def test_waypoints_add_remove_reset_and_pitch(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, jerk=False))
+    wb.select_waypoint(1)
+    wb.add_waypoint()
+    wps = wb.state.request.waypoints
+    assert len(wps) == 5 and wb.state.selected == 2
+    assert wps[2] == pytest.approx(tuple((a + b) / 2 for a, b in zip(wps[1], wps[3])))
+    assert len(wb.scene._handles) == 5 and wb.panels.waypoint.options == ("1", "2", "3", "4", "5")
+    wb.set_waypoint_field("pitch", -2.4)
+    assert wb.state.request.waypoints[2][2] == -2.4 and wb.panels.wp_pitch.value == pytest.approx(-137.5)
+    wb.remove_waypoint()
+    assert len(wb.state.request.waypoints) == 4
+    wb.reset_waypoints()
+    assert wb.state.request.waypoints == lift_request.waypoints
+    assert wb.wait_idle(TIMEOUT) and wb.fault is None
+
+
+def test_joint_limit_overrides_and_reset(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, jerk=False))
+    t0 = wb.view.duration
+    wb.set_limit("velocity", "boom_joint", 0.2)
+    assert wb.state.request.limits == {"velocity": {"boom_joint": 0.2}}
+    assert wb.wait_idle(TIMEOUT)
+    assert wb.view.outcome.limits.velocity[0] == 0.2 and wb.view.duration > t0
+    assert wb.panels.limits["velocity"]["boom_joint"].value == 0.2
+    wb.set_option("gravity", "included")  # the effort fields follow the gravity setting
+    assert wb.panels.limits["effort"]["arm_joint"].value == wb.robot.limits.effort[1]
+    wb.reset_limits()
+    assert wb.state.request.limits == {}
+    assert wb.panels.limits["velocity"]["boom_joint"].value == wb.robot.limits.velocity[0]
+
+
+def test_reference_pins_the_plan_for_plots_and_deltas(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, jerk=False))
+    wb.keep_reference()
+    ref = wb.reference
+    assert ref is wb.view and wb.panels.buttons["clear_reference"].visible
+    wb.set_option("payload_kg", 300.0)
+    assert wb.wait_idle(TIMEOUT)
+    content = wb.panels.readout.content
+    assert "vs reference" in content
+    dt = float(re.search(r"ΔT ([+-]\d+\.\d+) s", content).group(1))
+    assert dt == pytest.approx(wb.view.duration - ref.duration, abs=0.006)
+    data = plot_data(wb)["velocity"]
+    k = len(ref.t)
+    assert np.allclose(data[4][:k], ref.series["velocity"][:, 0])  # ghost traces of the reference
+    assert wb.plots.handles["velocity"].series[4]["show"] is True
+    wb.clear_reference()
+    assert wb.reference is None and "vs reference" not in wb.panels.readout.content
+
+
+def test_exports_and_scenario_round_trip(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, jerk=False))
+    name, content = wb.export_file("json")
+    doc = json.loads(content)
+    assert name == "trajectory.json" and doc["format"] == FORMAT
+    assert doc["duration_s"] == pytest.approx(wb.view.duration)
+    assert doc["joint_names"] == list(wb.robot.joint_names) and len(doc["t"]) == len(doc["q"])
+    name, content = wb.export_file("csv")
+    header = content.decode().splitlines()[0].split(",")
+    assert name == "trajectory.csv" and header[0] == "t" and "tau_bucket_joint" in header
+    name, content = wb.export_file("scenario")
+    assert st.scenario_from_json(content) == wb.state.request
+    wb.set_option("payload_kg", 5.0)
+    wb.load_scenario_file("s.json", content)
+    assert wb.state.request == st.scenario_from_json(content) and wb.state.scenario == wb.state.request
+    wb.load_scenario_file("bad.json", b'{"waypoints": [[1, 2]]}')  # refused, nothing changes
+    assert wb.state.request == st.scenario_from_json(content)
+    wb.load_scenario_file("traj.json", wb.export_file("json")[1])  # a trajectory file replans its request
+    assert wb.wait_idle(TIMEOUT) and wb.fault is None
+
+
+def test_playback_poses_the_robot_and_moves_the_cursor(make_workbench, lift_request):
+    wb = make_workbench(fast(lift_request, jerk=False))
+    wb.seek(1.0)
+    time.sleep(0.3)
+    k = wb.view.index_at(1.0)
+    assert wb.scene.tip.position == pytest.approx(wb.view.tip[k], abs=1e-5)
+    assert not wb.clock.playing and wb.panels.play.label == "Play"
+    cursor = plot_data(wb)["jerk"][-1]
+    hits = np.flatnonzero(np.isfinite(cursor))
+    assert len(hits) == 2 and plot_data(wb)["jerk"][0][hits[0]] == pytest.approx(1.0, abs=0.02)
+    wb.set_speed(4.0)
+    wb.toggle_play()
+    time.sleep(0.5)
+    assert wb.clock.playing and wb.clock.t > 1.5
+
+
+# -- the parts -----------------------------------------------------------------------------
+
+
+def test_replanner_drops_stale_results_and_never_solves_a_state_twice(lift_request):
+    gate = threading.Event()
+    solved, delivered = [], []
+
+    def slow(request: PlanRequest, backend: str) -> PlanOutcome:
+        solved.append(request.payload_kg)
+        if request.payload_kg == 1.0:
+            gate.wait(10)
+        return PlanOutcome(PlanStatus.OK, "fake", request)
+
+    rp = Replanner(slow, lambda job, out: delivered.append(job.request.payload_kg))
+    try:
+        rp.submit(lift_request.updated(payload_kg=1.0), "fake")
+        while not solved:
+            time.sleep(0.01)
+        for p in (2.0, 3.0, 4.0):  # arrive while 1 is being solved: only the newest waits
+            rp.submit(lift_request.updated(payload_kg=p), "fake")
+        gate.set()
+        assert rp.wait_idle(10)
+        assert solved == [1.0, 4.0] and delivered == [4.0]  # 1 was stale, 2 and 3 superseded
+        assert rp.stats.dropped == 1
+        rp.submit(lift_request.updated(payload_kg=4.0), "fake")  # the same state again: from the cache
+        assert rp.wait_idle(10)
+        assert solved == [1.0, 4.0] and delivered == [4.0, 4.0] and rp.stats.cache_hits == 1
+    finally:
+        gate.set()
+        rp.close()
+
+
+def test_replanner_joins_a_solve_of_the_same_state(lift_request):
+    gate = threading.Event()
+    solved, delivered = [], []
+
+    def slow(request, backend):
+        solved.append(request.payload_kg)
+        gate.wait(10)
+        return PlanOutcome(PlanStatus.OK, "fake", request)
+
+    rp = Replanner(slow, lambda job, out: delivered.append(job.id))
+    try:
+        first = rp.submit(lift_request, "fake")
+        while not solved:
+            time.sleep(0.01)
+        rp.submit(lift_request, "fake")
+        gate.set()
+        assert rp.wait_idle(10)
+        assert len(solved) == 1 and delivered == [first.id] and rp.stats.joined == 1
+    finally:
+        rp.close()
+
+
+def test_previews_during_a_drag_are_shown_but_not_after_release(lift_request):
+    gate = threading.Event()
+    delivered = []
+
+    def slow(request, backend):
+        gate.wait(10)
+        return PlanOutcome(PlanStatus.OK, "fake", request)
+
+    rp = Replanner(slow, lambda job, out: delivered.append((job.preview, job.request.payload_kg)))
+    try:
+        rp.submit(lift_request.updated(payload_kg=1.0), "fake", preview=True)
+        time.sleep(0.05)
+        rp.submit(lift_request.updated(payload_kg=2.0), "fake", preview=True)  # the hand moved on
+        gate.set()
+        assert rp.wait_idle(10)
+        assert delivered == [(True, 1.0), (True, 2.0)]  # the plot follows the drag
+        gate.clear()
+        delivered.clear()
+        rp.submit(lift_request.updated(payload_kg=3.0), "fake", preview=True)
+        time.sleep(0.05)
+        rp.submit(lift_request.updated(payload_kg=3.5), "fake")  # released: the full plan
+        gate.set()
+        assert rp.wait_idle(10)
+        assert delivered == [(False, 3.5)]
+    finally:
+        gate.set()
+        rp.close()
+
+
+def test_pure_edits():
+    req = load_scenario("lift")
+    moved = st.move_waypoint(req, 1, 1.4, -0.2)
+    assert moved.waypoints[1] == (1.4, -0.2, req.waypoints[1][2]) and req.waypoints[1] != moved.waypoints[1]
+    last, k = st.insert_waypoint(req, 3)
+    assert k == 3 and len(last.waypoints) == 5 and last.waypoints[-1] == req.waypoints[-1]
+    with pytest.raises(st.EditError):
+        st.remove_waypoint(req.updated(waypoints=req.waypoints[:2]), 0)
+    lim = st.set_limit(req, "jerk", "arm_joint", 0.3, default=0.174)
+    assert lim.limits == {"jerk": {"arm_joint": 0.3}}
+    assert st.set_limit(lim, "jerk", "arm_joint", 0.174, default=0.174).limits == {}
+    assert st.request_key(req, "a") != st.request_key(req, "b")
+    assert st.request_key(req, "a") == st.request_key(load_scenario("lift"), "a")
+    with pytest.raises(RequestError, match="unknown key"):
+        st.scenario_from_json('{"waypoints": [[1, 0, 0], [1.2, 0, 0]], "colour": 1}')
+    with pytest.raises(RequestError, match="not valid JSON"):
+        st.scenario_from_json("{")
+
+
+def test_coordinates_and_plot_arrays(robot):
+    assert world_to_task(task_to_world([[1.5, -0.3, 2.0]])[0]) == (1.5, -0.3)
+    outcome = plan(fast(load_scenario("lift"), jerk=False), robot)
+    view = plan_view(outcome, robot)
+    data = plot_arrays("velocity", view, None, cursor_t=2.0, max_points=200)
+    assert len(data) == 14 and all(len(a) == len(data[0]) for a in data)
+    assert len(data[0]) <= 200
+    assert np.all(np.isfinite(np.concatenate(data[:-1])))  # NaN only in the cursor column
+    # decimation keeps each joint's peak
+    for j in range(3):
+        assert np.abs(data[1 + j]).max() == pytest.approx(np.abs(view.series["velocity"][:, j]).max())
+    assert data[7][0] == pytest.approx(view.limits["velocity"][0]) and data[8][0] == -data[7][0]
+    longer = plot_arrays("velocity", view, view, max_points=10_000)
+    assert np.array_equal(longer[1], longer[4])
+
+
+def test_clock_loops_and_stops():
+    clock = Clock(duration=2.0, speed=2.0, hold=0.5)
+    assert clock.advance(0.5) == 1.0
+    assert clock.advance(1.0) == 2.0
+    assert clock.advance(0.6) == 0.0  # held at the end, then from the start
+    clock.loop = False
+    clock.seek(1.9)
+    clock.advance(1.0)
+    assert clock.t == 2.0 and clock.advance(1.0) == 2.0 and not clock.playing
+
+
+def test_loopback_detection_and_url():
+    assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.168.1.10")
+    assert url_for("0.0.0.0", 8081) == "http://127.0.0.1:8081" and url_for("::1", 9) == "http://[::1]:9"
+
+
+def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift_request):
+    scenario = tmp_path / "s.json"
+    scenario.write_text(st.scenario_json(fast(lift_request, jerk=False)))
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    port = busy.getsockname()[1]
+    code = (
+        "import sys; from workbench.app.server import serve; from workbench.config import load_scenario; "
+        f"sys.exit(serve(load_scenario({str(scenario)!r}), port={port}))"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    try:
+        line = ""
+        deadline = time.monotonic() + 60
+        while "Excavator workbench:" not in line and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+        url = re.search(r"http://127\.0\.0\.1:(\d+)", line)
+        assert url, line
+        actual = int(url.group(1))
+        assert actual != port and f"port {port} was busy" in line
+        with urllib.request.urlopen(f"http://127.0.0.1:{actual}/", timeout=10) as response:
+            assert response.status == 200
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(30) == 0
+    finally:
+        busy.close()
+        if proc.poll() is None:
+            proc.kill()

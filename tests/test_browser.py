@@ -1,0 +1,309 @@
+"""The workbench driven in a real headless browser (Debian chromium through Playwright).
+
+One server and one page for the module (connecting costs seconds on 2 cores); the
+tests run in order and each saves a screenshot to ``artifacts/``. The payload test
+also refreshes ``docs/workbench.png`` for the README.
+
+Run only these: ``pytest -m browser``; skip them: ``pytest -m "not browser"``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+playwright_sync = pytest.importorskip("playwright.sync_api")
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+if CHROMIUM is None:
+    pytest.skip("no chromium on PATH", allow_module_level=True)
+
+from viser import transforms as tf
+
+from workbench.app.server import start_workbench
+from workbench.config import load_scenario
+from workbench.export import FORMAT
+
+ROOT = Path(__file__).resolve().parent.parent
+ARTIFACTS = ROOT / "artifacts"
+DOCS_SHOT = ROOT / "docs" / "workbench.png"
+LAUNCH_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--disable-sync",
+    "--no-first-run",
+    "--mute-audio",
+]
+VIEWPORT = {"width": 1366, "height": 820}
+WAIT_S = 90.0
+DURATION = re.compile(r"Duration: (\d+\.\d+) s")
+
+
+@pytest.fixture(scope="module")
+def app():
+    # Table 3's torques on τ − g, so the payload changes the duration; grid 200 keeps each plan near a second.
+    request = load_scenario("lift").updated(grid=200, gravity="compensated")
+    server, workbench = start_workbench(request, port=0)
+    assert workbench.wait_published(1, WAIT_S) and workbench.wait_idle(WAIT_S)
+    yield server, workbench
+    workbench.close()
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def page(app):
+    server, _ = app
+    ARTIFACTS.mkdir(exist_ok=True)
+    with playwright_sync.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+        page = context.new_page()
+        page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
+        yield page
+        context.close()
+        browser.close()
+
+
+def client_of(server):
+    deadline = time.monotonic() + WAIT_S
+    while not server.get_clients():
+        assert time.monotonic() < deadline, "the page never connected"
+        time.sleep(0.1)
+    return next(iter(server.get_clients().values()))
+
+
+def close_notices(page) -> None:
+    """Close the notifications (the "software WebGL" notice and ours) so they do not cover things."""
+    buttons = page.locator("button.mantine-Notification-closeButton")
+    for _ in range(10):
+        if buttons.count() == 0:
+            return
+        try:
+            buttons.first.click(timeout=2000)
+        except playwright_sync.TimeoutError:
+            return  # closing as we clicked
+
+
+def shot(page, name: str) -> None:
+    page.screenshot(path=str(ARTIFACTS / f"browser_{name}.png"))
+
+
+def duration_text(page) -> float:
+    text = page.get_by_text(DURATION).first.inner_text()
+    return float(DURATION.search(text).group(1))
+
+
+def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def scene_canvas(page):
+    """The three.js canvas: the largest canvas on the page (the others are uPlot's)."""
+    canvases = page.locator("canvas").all()
+
+    def area(canvas) -> float:
+        box = canvas.bounding_box()
+        return box["width"] * box["height"] if box else 0.0
+
+    return max(canvases, key=area)
+
+
+def project(client, point, box) -> tuple[float, float]:
+    """Page pixel of a world point, from the client's camera (OpenCV convention, vertical fov)."""
+    cam = client.camera
+    rot = tf.SO3(np.asarray(cam.wxyz)).as_matrix()
+    p = rot.T @ (np.asarray(point, float) - np.asarray(cam.position))
+    f = (box["height"] / 2) / np.tan(cam.fov / 2)
+    return box["x"] + box["width"] / 2 + f * p[0] / p[2], box["y"] + box["height"] / 2 + f * p[1] / p[2]
+
+
+def test_page_connects_and_shows_the_first_plan(app, page):
+    server, workbench = app
+    client_of(server)
+    page.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
+    page.get_by_text("Connecting").wait_for(state="hidden", timeout=WAIT_S * 1000)
+    time.sleep(1.0)
+    close_notices(page)
+    assert duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006)
+    assert page.get_by_text("Verification: passed").count() >= 1
+    t0 = workbench.clock.t
+    wait_for(lambda: workbench.clock.t != t0, what="playback")  # the excavator moves from the start
+    assert page.get_by_role("button", name="Pause").count() == 1
+    # Software rendering on 2 cores makes every screenshot of a moving scene slow: hold the
+    # animation still (a mid-lift pose) from here on.
+    workbench.seek(0.45 * workbench.view.duration)
+    page.get_by_role("button", name="Play").wait_for(timeout=WAIT_S * 1000)
+    shot(page, "connected")
+
+
+def test_3d_canvas_is_not_blank(app, page):
+    from PIL import Image
+
+    server, _ = app
+    client_of(server)
+    time.sleep(1.0)
+    image = np.asarray(Image.open(io.BytesIO(scene_canvas(page).screenshot())).convert("RGB")).astype(int)
+    h, w, _ = image.shape
+    assert h > 300 and w > 300
+    colours = len(np.unique(image.reshape(-1, 3) // 8, axis=0))
+    background = np.median(image.reshape(-1, 3), axis=0)
+    differs = (np.abs(image - background).sum(axis=2) > 60).mean()
+    yellow = ((image[..., 0] > 150) & (image[..., 1] > 100) & (image[..., 2] < 90)).mean()  # the excavator's paint
+    assert colours > 50 and differs > 0.05 and yellow > 0.005, (colours, differs, yellow)
+    shot(page, "canvas")
+
+
+CHARTS_JS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(({chart}) => ({
+    title: chart.root.querySelector('.u-title')?.textContent,
+    points: chart.data[0].length,
+    series: chart.data.length,
+    ymin: chart.scales.y.min, ymax: chart.scales.y.max,
+    xmax: chart.scales.x.max,
+    width: chart.width, height: chart.height,
+}))"""
+
+
+def test_four_plots_are_drawn(app, page):
+    _, workbench = app
+
+    def drawn() -> bool:  # a data push re-ranges the scales; read them when settled
+        charts = page.evaluate(CHARTS_JS)
+        return len(charts) == 4 and all(c["xmax"] is not None and c["ymax"] is not None for c in charts)
+
+    wait_for(drawn, timeout=30, what="four plots with their scales")
+    charts = page.evaluate(CHARTS_JS)
+    assert len(charts) == 4, charts
+    titles = sorted(c["title"] for c in charts)
+    assert titles == sorted(
+        ["Joint velocity (rad/s)", "Joint acceleration (rad/s²)", "Joint jerk (rad/s³)", "Joint torque τ − g (N·m)"]
+    )
+    for c in charts:
+        assert c["points"] > 100 and c["series"] == 14
+        assert c["ymin"] is not None and c["ymax"] is not None and c["ymax"] > c["ymin"]
+        assert c["xmax"] == pytest.approx(workbench.view.t[-1], abs=0.05)
+        assert c["width"] > 200 and c["height"] > 80
+    shot(page, "plots")
+
+
+def test_payload_slider_changes_the_duration(app, page):
+    _, workbench = app
+    close_notices(page)
+    page.get_by_role("button", name="Keep as reference").click()
+    wait_for(lambda: workbench.reference is not None, what="the reference")
+    before = duration_text(page)
+    slider = page.locator('[role="slider"][aria-valuemax="300"]').first
+    slider.focus()
+    page.keyboard.press("End")  # Table 3's torques: 300 kg is much slower than 70 kg
+    wait_for(lambda: workbench.state.request.payload_kg == 300.0, what="the payload to arrive")
+    assert workbench.wait_idle(WAIT_S)
+    wait_for(lambda: duration_text(page) != before, what="the Duration readout to change")
+    after = duration_text(page)
+    assert after > before + 0.5
+    assert after == pytest.approx(workbench.view.duration, abs=0.006)
+    assert page.get_by_text("vs reference").count() >= 1
+    page.evaluate("document.activeElement && document.activeElement.blur()")  # no slider tooltip in the picture
+    time.sleep(1.0)
+    close_notices(page)
+    shot(page, "payload")
+    DOCS_SHOT.parent.mkdir(exist_ok=True)
+    page.screenshot(path=str(DOCS_SHOT))
+
+
+def test_dragging_a_waypoint_replans(app, page):
+    server, workbench = app
+    client = client_of(server)
+    k = 2  # above ground, clear of the arm
+    start = np.array(workbench.state.request.waypoints[k])
+    published = workbench.published
+    box = scene_canvas(page).bounding_box()
+    centre = np.array(workbench.scene.waypoint_positions()[k])
+    x0, y0 = project(client, centre + np.array([0.0, 0.0, 0.6 * 0.32]), box)  # on the gizmo's z arrow
+    page.mouse.move(x0, y0)
+    page.mouse.down()
+    for i in range(1, 13):
+        page.mouse.move(x0, y0 - 3 * i)
+        time.sleep(0.04)
+    page.mouse.up()
+    wait_for(lambda: workbench.state.request.waypoints[k][1] > start[1] + 0.05, what="the waypoint to move")
+    assert workbench.wait_idle(WAIT_S)
+    moved = workbench.state.request.waypoints[k]
+    assert moved[0] == pytest.approx(start[0], abs=1e-6)  # the x arrow was not touched
+    assert workbench.published > published
+    assert workbench.fault is None and not workbench.view.preview
+    assert workbench.view.outcome.request.waypoints[k] == pytest.approx(moved)  # the plan on screen is the new one
+    wait_for(lambda: duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006), what="the readout")
+    shot(page, "drag")
+
+
+def test_an_unreachable_waypoint_is_reported_to_the_tab(app, page):
+    server, workbench = app
+    client = client_of(server)
+    good = workbench.view
+    workbench.set_waypoint_field("x", 3.6, client)  # what the x field's callback does
+    assert workbench.wait_idle(WAIT_S)
+    page.get_by_text("No plan: unreachable").first.wait_for(timeout=WAIT_S * 1000)
+    assert workbench.view is good
+    shot(page, "unreachable")
+    workbench.reset_waypoints(client)
+    assert workbench.wait_idle(WAIT_S) and workbench.fault is None
+
+
+def test_export_downloads_a_valid_trajectory(app, page):
+    _, workbench = app
+    close_notices(page)
+    with page.expect_download(timeout=WAIT_S * 1000) as info:
+        page.get_by_role("button", name="Download trajectory (JSON)").click()
+    download = info.value
+    assert download.suggested_filename == "trajectory.json"
+    doc = json.loads(Path(download.path()).read_text())
+    assert doc["format"] == FORMAT
+    assert doc["duration_s"] == pytest.approx(workbench.view.duration)
+    assert doc["metrics"]["verified"] is True
+    t, q = np.array(doc["t"]), np.array(doc["q"])
+    assert q.shape == (len(t), 3) and np.all(np.diff(t) > 0)
+    assert doc["request"]["waypoints"] == [list(w) for w in workbench.view.outcome.request.waypoints]
+    shot(page, "export")
+
+
+def test_a_second_tab_sees_and_edits_the_same_state(app, page):
+    server, workbench = app
+    other = page.context.new_page()
+    try:
+        other.goto(page.url)
+        wait_for(lambda: len(server.get_clients()) >= 2, what="the second tab")
+        other.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
+        assert duration_text(other) == pytest.approx(duration_text(page), abs=1e-9)
+        slider = '[role="slider"][aria-valuemax="300"]'
+        assert other.locator(slider).first.get_attribute("aria-valuenow") == page.locator(slider).first.get_attribute(
+            "aria-valuenow"
+        )
+        before = duration_text(page)
+        other.locator(slider).first.focus()
+        other.keyboard.press("Home")  # 0 kg, from the second tab
+        wait_for(lambda: workbench.state.request.payload_kg == 0.0, what="the edit from the second tab")
+        assert workbench.wait_idle(WAIT_S)
+        wait_for(lambda: duration_text(page) != before, what="the first tab to follow")
+        assert duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006)
+        wait_for(
+            lambda: page.locator(slider).first.get_attribute("aria-valuenow") == "0", what="the first tab's slider"
+        )
+        close_notices(other)
+        other.screenshot(path=str(ARTIFACTS / "browser_second_tab.png"))
+    finally:
+        other.close()

@@ -1,0 +1,20 @@
+"""The browser workbench: a viser server with the excavator, its waypoints, live plots and playback.
+
+Data flow, one module per job:
+
+- :mod:`~workbench.app.state`: the one editable scenario all tabs share, and the pure edits on it;
+- :mod:`~workbench.app.replanner`: a worker thread that plans off the GUI thread (newest request wins);
+- :mod:`~workbench.app.view`: a plan outcome → the arrays the scene and plots draw (numpy only);
+- :mod:`~workbench.app.readout`: the markdown of the readout and status line (strings only);
+- :mod:`~workbench.app.scene`, :mod:`~workbench.app.plots`, :mod:`~workbench.app.panels`: viser handles;
+- :mod:`~workbench.app.playback`: the playback clock;
+- :mod:`~workbench.app.workbench`: ties them together; its methods are what the GUI callbacks call;
+- :mod:`~workbench.app.server`: ``serve(request, host, port)``.
+"""
+
+from __future__ import annotations
+
+from workbench.app.server import serve
+from workbench.app.workbench import Workbench
+
+__all__ = ["Workbench", "serve"]

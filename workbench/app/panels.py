@@ -1,0 +1,253 @@
+"""The controls: task settings, waypoints, joint limits, playback, reference and files.
+
+:func:`build_panels` creates the viser GUI handles and wires each one to one
+method of the controller (:class:`~workbench.app.workbench.Workbench`); the
+callbacks only read the widget and call that method. Programmatic writes (the
+controller mirroring the shared state into the widgets, which every tab sees)
+fire the same callbacks with ``client=None``; those are ignored.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+
+from workbench.app.playback import SPEEDS
+from workbench.config import GRAVITY_SETTINGS, PlanRequest
+from workbench.robot import JOINT_NAMES
+
+GRID_CHOICES = ("100", "200", "500", "1000", "2000")
+LIMIT_UNITS = {"velocity": "rad/s", "acceleration": "rad/s²", "jerk": "rad/s³", "effort": "N·m"}
+LIMIT_TITLES = {"velocity": "Velocity", "acceleration": "Acceleration", "jerk": "Jerk", "effort": "Effort"}
+PAYLOAD_MAX_KG = 300.0
+
+
+def _joint_label(joint: str) -> str:
+    return joint.removesuffix("_joint")
+
+
+@dataclass
+class Panels:
+    """The GUI handles the controller writes to."""
+
+    status: viser.GuiMarkdownHandle
+    busy: viser.GuiProgressBarHandle
+    payload: viser.GuiSliderHandle
+    eta: viser.GuiSliderHandle
+    gravity: viser.GuiDropdownHandle
+    jerk: viser.GuiCheckboxHandle
+    grid: viser.GuiDropdownHandle
+    backend: viser.GuiDropdownHandle
+    waypoint: viser.GuiDropdownHandle
+    wp_x: viser.GuiNumberHandle
+    wp_z: viser.GuiNumberHandle
+    wp_pitch: viser.GuiSliderHandle
+    limits: dict[str, dict[str, viser.GuiNumberHandle]]
+    play: viser.GuiButtonHandle
+    time: viser.GuiSliderHandle
+    speed: viser.GuiDropdownHandle
+    loop: viser.GuiCheckboxHandle
+    readout: viser.GuiMarkdownHandle
+    buttons: dict[str, Any]
+
+    def sync(self, request: PlanRequest, selected: int, limits: dict[str, dict[str, float]], backend: str) -> None:
+        """Show ``request`` (with the effective ``limits`` and the planner ``backend``) in the widgets."""
+        if backend in self.backend.options:
+            self.backend.value = backend
+        self.payload.value = float(request.payload_kg)
+        self.eta.value = float(request.eta)
+        self.gravity.value = request.gravity
+        self.jerk.value = bool(request.jerk)
+        grid = str(request.grid)
+        if grid not in self.grid.options:
+            self.grid.options = tuple(sorted({*GRID_CHOICES, grid}, key=int))
+        self.grid.value = grid
+        options = tuple(str(k + 1) for k in range(len(request.waypoints)))
+        if tuple(self.waypoint.options) != options:
+            self.waypoint.options = options
+        self.waypoint.value = str(selected + 1)
+        x, z, pitch = request.waypoints[selected]
+        self.wp_x.value = round(float(x), 4)
+        self.wp_z.value = round(float(z), 4)
+        self.wp_pitch.value = round(math.degrees(pitch), 1)
+        for kind, per_joint in self.limits.items():
+            for joint, handle in per_joint.items():
+                handle.value = float(limits[kind][joint])
+
+    def set_playback(self, playing: bool, duration: float) -> None:
+        self.play.label = "Pause" if playing else "Play"
+        self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
+        top = max(round(duration, 2), 0.01)
+        if abs(self.time.max - top) > 1e-9:
+            self.time.max = top
+
+
+def _user(callback: Callable[[Any, viser.ClientHandle], None]) -> Callable[[Any], Any]:
+    """Wrap ``callback(value, client)`` as an async viser callback that ignores programmatic writes."""
+
+    async def handler(event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return
+        callback(event.target.value, event.client)
+
+    return handler
+
+
+def build_panels(
+    server: viser.ViserServer, controller: Any, request: PlanRequest, limits: dict[str, dict[str, float]]
+) -> Panels:
+    """Create the control panel and wire it to ``controller`` (see the module docstring)."""
+    gui = server.gui
+    status = gui.add_markdown("Starting…")
+    busy = gui.add_progress_bar(100.0, animated=True, visible=False)
+
+    with gui.add_folder("Task"):
+        payload = gui.add_slider(
+            "Payload (kg)", 0.0, PAYLOAD_MAX_KG, 1.0, float(request.payload_kg), hint="Point mass in the bucket"
+        )
+        eta = gui.add_slider(
+            "η₁", 0.0, 1.0, 0.05, float(request.eta), hint="Time/energy weight: 1 = fastest, 0 = least energy"
+        )
+        gravity = gui.add_dropdown(
+            "Gravity",
+            GRAVITY_SETTINGS,
+            initial_value=request.gravity,
+            hint="included: limits and energy on τ; compensated: on τ − g",
+        )
+        jerk = gui.add_checkbox("Jerk limit", bool(request.jerk))
+        backend = gui.add_dropdown(
+            "Planner back end",
+            controller.backends,
+            initial_value=controller.state.backend,
+            visible=len(controller.backends) > 1,
+        )
+        grid = gui.add_dropdown(
+            "Grid size",
+            tuple(sorted({*GRID_CHOICES, str(request.grid)}, key=int)),
+            initial_value=str(request.grid),
+            hint="Path segments N of the full plan",
+        )
+
+    with gui.add_folder("Waypoints"):
+        waypoint = gui.add_dropdown(
+            "Selected waypoint",
+            tuple(str(k + 1) for k in range(len(request.waypoints))),
+            initial_value="1",
+            hint="Or click a waypoint's dot in the scene",
+        )
+        x0, z0, p0 = request.waypoints[0]
+        wp_x = gui.add_number("x (m)", round(x0, 4), step=0.01)
+        wp_z = gui.add_number("z (m)", round(z0, 4), step=0.01)
+        wp_pitch = gui.add_slider("Bucket pitch (°)", -270.0, 90.0, 0.5, round(math.degrees(p0), 1))
+        add_wp = gui.add_button("Add waypoint after", icon=viser.Icon.PLUS)
+        remove_wp = gui.add_button("Remove waypoint", icon=viser.Icon.TRASH)
+        reset_wp = gui.add_button("Reset to scenario", icon=viser.Icon.REFRESH)
+
+    limit_handles: dict[str, dict[str, viser.GuiNumberHandle]] = {}
+    with gui.add_folder("Joint limits", expand_by_default=False):
+        for kind, unit in LIMIT_UNITS.items():
+            limit_handles[kind] = {}
+            with gui.add_folder(f"{LIMIT_TITLES[kind]} ({unit})", expand_by_default=False):
+                for joint in JOINT_NAMES:
+                    limit_handles[kind][joint] = gui.add_number(
+                        _joint_label(joint),
+                        float(limits[kind][joint]),
+                        min=1e-4,
+                        step=0.001 if kind != "effort" else 1.0,
+                    )
+        reset_limits = gui.add_button("Reset limits", icon=viser.Icon.REFRESH)
+
+    with gui.add_folder("Playback"):
+        play = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
+        time_slider = gui.add_slider("Time (s)", 0.0, 1.0, 0.01, 0.0)
+        speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="1×")
+        loop = gui.add_checkbox("Loop", True)
+
+    with gui.add_folder("Compare & export"):
+        keep = gui.add_button("Keep as reference", icon=viser.Icon.PIN)
+        clear_ref = gui.add_button("Clear reference", icon=viser.Icon.PINNED_OFF, visible=False)
+        dl_json = gui.add_button("Download trajectory (JSON)", icon=viser.Icon.DOWNLOAD)
+        dl_csv = gui.add_button("Download trajectory (CSV)", icon=viser.Icon.DOWNLOAD)
+        save = gui.add_button("Save scenario", icon=viser.Icon.DEVICE_FLOPPY)
+        load = gui.add_upload_button("Load scenario", icon=viser.Icon.UPLOAD, mime_type="application/json")
+
+    plot_panel = gui.add_panel()
+    with plot_panel.add_tab("Plan", viser.Icon.CHART_LINE):
+        readout = gui.add_markdown("No plan yet.")
+        controller.build_plots(gui)
+    plot_panel.dock_right()
+    plot_panel.set_width(430)
+    gui.main_panel.dock_left()
+
+    c = controller
+    payload.on_update(_user(lambda v, cl: c.set_option("payload_kg", float(v), cl)))
+    eta.on_update(_user(lambda v, cl: c.set_option("eta", float(v), cl)))
+    gravity.on_update(_user(lambda v, cl: c.set_option("gravity", v, cl)))
+    jerk.on_update(_user(lambda v, cl: c.set_option("jerk", bool(v), cl)))
+    grid.on_update(_user(lambda v, cl: c.set_option("grid", int(v), cl)))
+    backend.on_update(_user(lambda v, cl: c.set_backend(v, cl)))
+    waypoint.on_update(_user(lambda v, cl: c.select_waypoint(int(v) - 1, cl)))
+    wp_x.on_update(_user(lambda v, cl: c.set_waypoint_field("x", float(v), cl)))
+    wp_z.on_update(_user(lambda v, cl: c.set_waypoint_field("z", float(v), cl)))
+    wp_pitch.on_update(_user(lambda v, cl: c.set_waypoint_field("pitch", math.radians(float(v)), cl)))
+    for kind, per_joint in limit_handles.items():
+        for joint, handle in per_joint.items():
+            handle.on_update(_user(lambda v, cl, kind=kind, joint=joint: c.set_limit(kind, joint, float(v), cl)))
+    time_slider.on_update(_user(lambda v, cl: c.seek(float(v))))
+    speed.on_update(_user(lambda v, cl: c.set_speed(SPEEDS[v])))
+    loop.on_update(_user(lambda v, cl: c.set_loop(bool(v))))
+
+    def button(handle: viser.GuiButtonHandle, action: Callable[[viser.ClientHandle | None], None]) -> None:
+        # def (thread pool): downloads and uploads may take a moment; the controller locks what it edits.
+        handle.on_click(lambda event: action(event.client))
+
+    button(add_wp, c.add_waypoint)
+    button(remove_wp, c.remove_waypoint)
+    button(reset_wp, c.reset_waypoints)
+    button(reset_limits, c.reset_limits)
+    button(play, lambda cl: c.toggle_play())
+    button(keep, lambda cl: c.keep_reference())
+    button(clear_ref, lambda cl: c.clear_reference())
+    button(dl_json, lambda cl: c.download("json", cl))
+    button(dl_csv, lambda cl: c.download("csv", cl))
+    button(save, lambda cl: c.download("scenario", cl))
+    load.on_upload(
+        lambda event: c.load_scenario_file(event.target.value.name, event.target.value.content, event.client)
+    )
+
+    return Panels(
+        status=status,
+        busy=busy,
+        payload=payload,
+        eta=eta,
+        gravity=gravity,
+        jerk=jerk,
+        grid=grid,
+        backend=backend,
+        waypoint=waypoint,
+        wp_x=wp_x,
+        wp_z=wp_z,
+        wp_pitch=wp_pitch,
+        limits=limit_handles,
+        play=play,
+        time=time_slider,
+        speed=speed,
+        loop=loop,
+        readout=readout,
+        buttons={
+            "add": add_wp,
+            "remove": remove_wp,
+            "reset": reset_wp,
+            "reset_limits": reset_limits,
+            "keep": keep,
+            "clear_reference": clear_ref,
+            "json": dl_json,
+            "csv": dl_csv,
+            "save": save,
+            "load": load,
+        },
+    )

@@ -1,0 +1,170 @@
+"""Four uPlot plots (velocity, acceleration, jerk, torque vs time) with ± limits, reference and cursor.
+
+:func:`plot_arrays` is pure numpy; :class:`Plots` owns the viser handles. Each plot's
+data columns are, in order: time, the three joints of the current plan, the three
+of the reference plan (NaN without one), ``+limit, −limit`` per joint, and the time
+cursor (NaN except two neighbouring samples that span the plot: a vertical line).
+The current and reference plans share one clock (both start at rest at t = 0);
+the shorter one rests at its end pose past its end. Auto-ranged series hold no NaN
+(uPlot's range would turn NaN); the reference columns are hidden when there is none.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import numpy.typing as npt
+import viser
+import viser.uplot
+
+from workbench.app.view import PLOT_KINDS, PlanView
+
+JOINT_LABELS = ("boom", "arm", "bucket")
+JOINT_COLORS = ("#e8590c", "#1c7ed6", "#2f9e44")
+CURSOR_COLOR = "#868e96"
+TITLES = {
+    "velocity": "Joint velocity (rad/s)",
+    "acceleration": "Joint acceleration (rad/s²)",
+    "jerk": "Joint jerk (rad/s³)",
+    "effort": "Joint torque (N·m)",
+}
+MAX_POINTS = 1000
+"""Points per series sent to the browser; longer plans keep each bin's largest magnitude."""
+
+
+def _padded(values: npt.NDArray[np.float64], length: int) -> npt.NDArray[np.float64]:
+    """Rows past the end repeat the last one: after its duration a plan rests at its end pose."""
+    if len(values) == 0:
+        return np.zeros((length, values.shape[1]))
+    out = np.empty((length, values.shape[1]))
+    out[: len(values)] = values
+    out[len(values) :] = values[-1]
+    return out
+
+
+def _peak_decimate(values: npt.NDArray[np.float64], stride: int) -> npt.NDArray[np.float64]:
+    """(K, n) → (ceil(K/stride), n): per bin and column the sample of largest magnitude."""
+    if stride <= 1:
+        return values
+    k, n = values.shape
+    bins = math.ceil(k / stride)
+    padded = np.full((bins * stride, n), np.nan)
+    padded[:k] = values
+    blocks = padded.reshape(bins, stride, n)
+    magnitude = np.where(np.isnan(blocks), -1.0, np.abs(blocks))
+    pick = magnitude.argmax(axis=1)[:, None, :]
+    return np.take_along_axis(blocks, pick, axis=1)[:, 0, :]
+
+
+def _on_clock(view: PlanView, kind: str, rate_hz: float) -> npt.NDArray[np.float64]:
+    values = view.series[kind]
+    if abs(view.rate_hz - rate_hz) < 1e-9:
+        return values
+    t = np.arange(math.ceil(view.t[-1] * rate_hz) + 1) / rate_hz
+    return np.stack([np.interp(t, view.t, values[:, j]) for j in range(values.shape[1])], axis=1)
+
+
+def plot_arrays(
+    kind: str,
+    current: PlanView,
+    reference: PlanView | None = None,
+    cursor_t: float | None = None,
+    max_points: int = MAX_POINTS,
+) -> tuple[npt.NDArray[np.float64], ...]:
+    """The data tuple of one plot (see the module docstring for the column order)."""
+    rate = current.rate_hz
+    cur = current.series[kind]
+    ref = _on_clock(reference, kind, rate) if reference is not None else np.zeros((0, cur.shape[1]))
+    k = max(len(cur), len(ref))
+    stride = max(1, math.ceil(k / max_points))
+    cur_d = _peak_decimate(_padded(cur, k), stride)
+    ref_d = _peak_decimate(_padded(ref, k), stride)
+    m = len(cur_d)
+    x = np.arange(m) * (stride / rate)
+    limit = current.limits[kind]
+    bounds = []
+    for j in range(len(limit)):
+        bounds += [np.full(m, limit[j]), np.full(m, -limit[j])]
+    cursor = np.full(m, np.nan)
+    if cursor_t is not None and m >= 2:
+        i = int(np.clip(np.searchsorted(x, cursor_t), 0, m - 2))
+        finite = np.abs(cur_d[np.isfinite(cur_d)])
+        span = 1.2 * max(float(limit.max()), float(finite.max()) if finite.size else 0.0, 1e-9)
+        cursor[i], cursor[i + 1] = -span, span
+    return (x, *cur_d.T, *ref_d.T, *bounds, cursor)
+
+
+def series_config(
+    joint_labels: tuple[str, ...] = JOINT_LABELS, reference: bool = False
+) -> tuple[viser.uplot.Series, ...]:
+    """uPlot series options matching :func:`plot_arrays`'s columns."""
+    series: list[viser.uplot.Series] = [viser.uplot.Series(label="t (s)")]
+    for name, color in zip(joint_labels, JOINT_COLORS):
+        series.append(viser.uplot.Series(label=name, stroke=color, width=2))
+    for name, color in zip(joint_labels, JOINT_COLORS):
+        series.append(
+            viser.uplot.Series(
+                label=f"{name} (reference)", stroke=color, width=1.5, dash=(6, 4), alpha=0.45, show=reference
+            )
+        )
+    for name, color in zip(joint_labels, JOINT_COLORS):
+        for sign in "+−":
+            series.append(
+                viser.uplot.Series(label=f"{sign}{name} limit", stroke=color, width=1, dash=(2, 5), alpha=0.8)
+            )
+    series.append(viser.uplot.Series(label="time", stroke=CURSOR_COLOR, width=1.5, auto=False))
+    return tuple(series)
+
+
+class Plots:
+    """The four plots in the current GUI container; :meth:`show` and :meth:`set_cursor` update them."""
+
+    def __init__(self, gui: viser.GuiApi, joint_labels: tuple[str, ...] = JOINT_LABELS):
+        self._lock = threading.Lock()
+        self._current: PlanView | None = None
+        self._reference: PlanView | None = None
+        self._cursor: float | None = None
+        self.updates = 0
+        self._labels = joint_labels
+        self._with_reference = False
+        empty = (np.array([0.0, 1.0]), *([np.zeros(2)] * (len(series_config(joint_labels)) - 1)))
+        self.handles: dict[str, viser.GuiUplotHandle] = {}
+        for kind in PLOT_KINDS:
+            self.handles[kind] = gui.add_uplot(
+                data=empty,
+                series=series_config(joint_labels),
+                title=TITLES[kind],
+                scales={"x": viser.uplot.Scale(time=False, auto=True), "y": viser.uplot.Scale(auto=True)},
+                legend=viser.uplot.Legend(show=False),
+                aspect=2.2,
+            )
+
+    def show(self, current: PlanView, reference: PlanView | None, cursor_t: float | None = None) -> None:
+        """Redraw all four plots for a new plan (or a new reference)."""
+        with self._lock:
+            self._current, self._reference = current, reference
+            if cursor_t is not None:
+                self._cursor = cursor_t
+            self._push()
+
+    def set_cursor(self, t: float) -> None:
+        """Move the time cursor to ``t`` (s)."""
+        with self._lock:
+            self._cursor = t
+            if self._current is not None:
+                self._push()
+
+    def _push(self) -> None:
+        compensated = self._current.outcome.request.gravity == "compensated"
+        title = "Joint torque τ − g (N·m)" if compensated else TITLES["effort"]
+        if self.handles["effort"].title != title:
+            self.handles["effort"].title = title
+        with_reference = self._reference is not None
+        for kind, handle in self.handles.items():
+            if with_reference != self._with_reference:
+                handle.series = series_config(self._labels, with_reference)
+            handle.data = plot_arrays(kind, self._current, self._reference, self._cursor)
+        self._with_reference = with_reference
+        self.updates += 1

@@ -1,0 +1,121 @@
+"""What the user reads: the readout of the plan on screen, the status line, faults (strings only)."""
+
+from __future__ import annotations
+
+import traceback
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.app.state import Change
+from workbench.app.view import PlanView
+from workbench.path import PathError, joint_path
+from workbench.planner.pipeline import PlanOutcome, PlanStatus
+from workbench.robot import RobotModel
+
+KIND_HEADERS = (("velocity", "velocity"), ("acceleration", "accel."), ("jerk", "jerk"), ("effort", "torque"))
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Why the newest request has no plan on screen.
+
+    Attributes:
+        status: the plan status (e.g. ``unreachable``).
+        message: the planner's message (what and where).
+        waypoints: 0-based waypoints to mark (the culprit, or both ends of a bad segment).
+        change: the edit that led to it, if known.
+    """
+
+    status: str
+    message: str
+    waypoints: frozenset[int] = frozenset()
+    change: Change | None = None
+
+    @property
+    def title(self) -> str:
+        return f"No plan: {self.status}"
+
+    def body(self) -> str:
+        after = f" (after {self.change.detail})" if self.change is not None and self.change.detail else ""
+        return f"{self.message}{after}. The last good plan stays on screen."
+
+
+def locate_fault(outcome: PlanOutcome, robot: RobotModel, change: Change | None = None) -> Fault:
+    """The fault of a failed outcome, with the waypoints to mark.
+
+    An unreachable path is rebuilt (cheap, no solve) to learn which waypoint or
+    segment failed; otherwise the waypoint just edited, if any, is the culprit.
+    """
+    marks: set[int] = set()
+    if outcome.status is PlanStatus.UNREACHABLE:
+        try:
+            joint_path(robot, np.asarray(outcome.request.waypoints, float))
+        except PathError as exc:
+            if exc.waypoint is not None:
+                marks.add(exc.waypoint)
+            if exc.segment is not None:
+                marks.update((exc.segment, exc.segment + 1))
+        except Exception:  # noqa: BLE001 -- the marking is a courtesy; never fail on it
+            traceback.print_exc()
+    if not marks and change is not None and change.waypoint is not None:
+        marks.add(change.waypoint)
+    return Fault(outcome.status.value, outcome.message, frozenset(marks), change)
+
+
+def _pct(ratio: float) -> str:
+    return f"{100 * ratio:.0f} %"
+
+
+def readout_markdown(view: PlanView, joint_labels: tuple[str, ...], reference: PlanView | None = None) -> str:
+    """Duration, energy, peaks as % of the limits, solver figures and verification of the plan on screen."""
+    out = view.outcome
+    ver, sol = out.verification, out.solver
+    lines = [f"**Duration: {view.duration:.2f} s** · Energy: {view.energy:.3f} s (∫Σ(τ/τ̄)² dt)"]
+    if reference is not None:
+        dt = view.duration - reference.duration
+        de = view.energy - reference.energy
+        lines.append(
+            f"vs reference ({reference.duration:.2f} s, {reference.energy:.3f} s): ΔT {dt:+.2f} s · ΔE {de:+.3f} s"
+        )
+    req = out.request
+    lines.append(
+        f"payload {req.payload_kg:g} kg · η₁ {req.eta:g} · gravity {req.gravity} · "
+        f"jerk {'limited' if req.jerk else 'free'} · grid {req.grid}" + (" (preview)" if view.preview else "")
+    )
+    lines.append("")
+    lines.append("| peak / limit | " + " | ".join(h for _, h in KIND_HEADERS) + " |")
+    lines.append("|---|" + "---:|" * len(KIND_HEADERS))
+    for j, name in enumerate(joint_labels):
+        cells = " | ".join(_pct(ver.ratios[kind][j]) for kind, _ in KIND_HEADERS)
+        lines.append(f"| {name} | {cells} |")
+    lines.append("")
+    lines.append(
+        f"Solver {sol.backend}: {sol.plan_time_s:.2f} s · jerk-loop iterations {sol.scp_iterations} · "
+        f"{sol.solves} solves"
+    )
+    verdict = "**Verification: passed**" if ver.passed else "**Verification: FAILED** — " + "; ".join(ver.failures())
+    lines.append(f"{verdict} · path error {1000 * ver.path_error_m:.2f} mm")
+    return _join(lines)
+
+
+def _join(lines: list[str]) -> str:
+    """Markdown with each line on its own line (hard breaks), tables left alone."""
+    out = []
+    for i, line in enumerate(lines):
+        table = line.startswith("|")
+        nxt = lines[i + 1] if i + 1 < len(lines) else ""
+        out.append(line if table or not line or not nxt or nxt.startswith("|") else line + "  ")
+    return "\n".join(out)
+
+
+def status_markdown(busy: str | None, fault: Fault | None, have_plan: bool) -> str:
+    """One or two lines above the controls: planning, rejected, or ready."""
+    lines = []
+    if busy:
+        lines.append(f"**{busy}**")
+    if fault is not None:
+        lines.append(f"**⚠ {fault.title}** — {fault.body()}")
+    if not lines:
+        lines.append("Ready: the plan on screen is verified." if have_plan else "Waiting for the first plan…")
+    return "  \n".join(lines)

@@ -1,0 +1,83 @@
+"""``serve(request, host, port)``: the workbench on a viser server until Ctrl-C."""
+
+from __future__ import annotations
+
+import ipaddress
+import socket
+import sys
+import time
+
+import viser
+
+from workbench.app.workbench import Workbench
+from workbench.config import PlanRequest
+
+
+def is_loopback(host: str) -> bool:
+    """True when ``host`` only listens on this machine (127.0.0.0/8, ::1, localhost)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        try:
+            return all(ipaddress.ip_address(info[4][0]).is_loopback for info in socket.getaddrinfo(host, None))
+        except (OSError, ValueError):
+            return False
+
+
+def url_for(host: str, port: int) -> str:
+    """The address to open in a browser for a server bound to ``host``."""
+    shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
+    if ":" in shown:
+        shown = f"[{shown}]"
+    return f"http://{shown}:{port}"
+
+
+def start_workbench(
+    request: PlanRequest, host: str = "127.0.0.1", port: int = 8080, backend: str | None = None, **kwargs
+) -> tuple[viser.ViserServer, Workbench]:
+    """A running server with the workbench on it and the first plan under way (tests use ``port=0``)."""
+    server = viser.ViserServer(host=host, port=port, label="Excavator workbench", verbose=False)
+    try:
+        workbench = Workbench(server, request, backend=backend, **kwargs)
+        workbench.start()
+    except BaseException:
+        server.stop()
+        raise
+    return server, workbench
+
+
+def serve(request: PlanRequest, host: str = "127.0.0.1", port: int = 8080, backend: str | None = None) -> int:
+    """Serve the workbench for ``request`` until Ctrl-C; returns the exit code (0 on a clean stop).
+
+    Binds ``host`` (loopback by default; any other address is reachable from the
+    network, without authentication, and a warning says so). A busy ``port`` is
+    replaced by the next free one; the URL printed has the port actually used.
+    ``backend`` is the planner back end (None: the planner's default).
+    """
+    if not is_loopback(host):
+        print(
+            f"warning: binding {host}: the workbench has no authentication, anyone who can reach this "
+            "address can use it; use --host 127.0.0.1 to keep it on this machine",
+            file=sys.stderr,
+        )
+    try:
+        server, workbench = start_workbench(request, host, port, backend)
+    except KeyboardInterrupt:
+        return 0
+    except OSError as exc:
+        print(f"error: cannot serve on {host}:{port}: {exc}", file=sys.stderr)
+        return 1
+    actual = server.get_port()
+    note = "" if actual == port or port == 0 else f" (port {port} was busy)"
+    print(f"Excavator workbench: {url_for(host, actual)}{note}  — press Ctrl-C to stop", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("\nstopping", flush=True)
+    finally:
+        workbench.close()
+        server.stop()
+    return 0

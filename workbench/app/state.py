@@ -1,0 +1,202 @@
+"""The one editable scenario all browser tabs share, and the pure edits on it.
+
+Every edit is a pure function ``PlanRequest → PlanRequest``; :class:`AppState`
+applies it under one lock, so edits from several tabs (and several callback
+threads) are serialised and every tab sees the same scenario.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from workbench.config import PlanRequest, RequestError, request_from_dict
+from workbench.robot import JOINT_NAMES, JointLimits
+
+COARSE_GRID = 200
+"""Grid (path segments) of the preview plans while a waypoint is dragged."""
+
+MIN_WAYPOINTS = 2
+
+
+class EditError(ValueError):
+    """An edit cannot be applied (e.g. removing one of the last two waypoints)."""
+
+
+@dataclass(frozen=True)
+class Change:
+    """What an edit touched, so a failing plan can point at its cause.
+
+    Attributes:
+        field: a :class:`PlanRequest` field name, or ``"waypoint"``, ``"limits"``, ``"scenario"``.
+        waypoint: 0-based index of the waypoint edited, or None.
+        detail: a few words for the user, e.g. ``"payload 500 kg"``.
+    """
+
+    field: str
+    waypoint: int | None = None
+    detail: str = ""
+
+
+# ---------------------------------------------------------------------------------------------
+# Pure edits
+
+
+def _replace_waypoint(request: PlanRequest, k: int, waypoint: tuple[float, float, float]) -> PlanRequest:
+    _waypoint(request, k)
+    wps = list(request.waypoints)
+    wps[k] = tuple(float(v) for v in waypoint)
+    return request.updated(waypoints=tuple(wps))
+
+
+def _waypoint(request: PlanRequest, k: int) -> tuple[float, float, float]:
+    if not 0 <= k < len(request.waypoints):
+        raise EditError(f"waypoint {k + 1}: there are only {len(request.waypoints)} waypoints")
+    return request.waypoints[k]
+
+
+def move_waypoint(request: PlanRequest, k: int, x: float, z: float) -> PlanRequest:
+    """Waypoint ``k`` moved to ``(x, z)`` (m), its pitch kept."""
+    return _replace_waypoint(request, k, (x, z, _waypoint(request, k)[2]))
+
+
+def set_pitch(request: PlanRequest, k: int, pitch: float) -> PlanRequest:
+    """Waypoint ``k`` with bucket pitch ``pitch`` (rad)."""
+    x, z, _ = _waypoint(request, k)
+    return _replace_waypoint(request, k, (x, z, pitch))
+
+
+def insert_waypoint(request: PlanRequest, k: int) -> tuple[PlanRequest, int]:
+    """A new waypoint halfway between ``k`` and ``k + 1`` (or ``k − 1`` and ``k`` for the last).
+
+    Returns:
+        The request and the index of the new waypoint.
+    """
+    wps = list(request.waypoints)
+    k = min(max(k, 0), len(wps) - 1)
+    a = k if k < len(wps) - 1 else k - 1
+    mid = tuple((u + v) / 2 for u, v in zip(wps[a], wps[a + 1]))
+    wps.insert(a + 1, mid)
+    return request.updated(waypoints=tuple(wps)), a + 1
+
+
+def remove_waypoint(request: PlanRequest, k: int) -> PlanRequest:
+    """Waypoint ``k`` removed (at least :data:`MIN_WAYPOINTS` stay)."""
+    wps = list(request.waypoints)
+    if len(wps) <= MIN_WAYPOINTS:
+        raise EditError(f"cannot remove waypoint {k + 1}: a path needs at least {MIN_WAYPOINTS} waypoints")
+    if not 0 <= k < len(wps):
+        raise EditError(f"waypoint {k + 1}: there are only {len(wps)} waypoints")
+    del wps[k]
+    return request.updated(waypoints=tuple(wps))
+
+
+def set_limit(request: PlanRequest, kind: str, joint: str, value: float, default: float) -> PlanRequest:
+    """The ``kind`` limit of ``joint`` set to ``value``; an override equal to ``default`` is dropped."""
+    if kind not in JointLimits.KINDS:
+        raise EditError(f"unknown limit kind {kind!r}, expected one of {JointLimits.KINDS}")
+    if joint not in JOINT_NAMES:
+        raise EditError(f"unknown joint {joint!r}, expected one of {JOINT_NAMES}")
+    limits = {k: dict(v) for k, v in request.limits.items()}
+    per_joint = limits.setdefault(kind, {})
+    if abs(float(value) - float(default)) <= 1e-12 * max(1.0, abs(default)):
+        per_joint.pop(joint, None)
+    else:
+        per_joint[joint] = float(value)
+    return request.updated(limits={k: v for k, v in limits.items() if v})
+
+
+def reset_limits(request: PlanRequest) -> PlanRequest:
+    """No per-joint overrides: the robot's limits for the gravity setting."""
+    return request.updated(limits={})
+
+
+def effective_limits(request: PlanRequest, base: JointLimits) -> dict[str, dict[str, float]]:
+    """``{kind: {joint: value}}`` the plan of ``request`` must respect (for the limit fields)."""
+    lim = request.joint_limits(base)
+    return {kind: dict(zip(JOINT_NAMES, map(float, getattr(lim, kind)))) for kind in JointLimits.KINDS}
+
+
+def default_limits(request: PlanRequest, base: JointLimits) -> dict[str, dict[str, float]]:
+    """The robot's limits for the gravity setting of ``request``, without overrides."""
+    return effective_limits(request.updated(limits={}), base)
+
+
+def scenario_json(request: PlanRequest) -> str:
+    """The scenario file (SPEC §5) of ``request``."""
+    return json.dumps(request.to_dict(), indent=2) + "\n"
+
+
+def scenario_from_json(text: str | bytes, where: str = "scenario") -> PlanRequest:
+    """Parse a scenario file (or a trajectory file's ``request`` block); :class:`RequestError` names the fault."""
+    try:
+        data = json.loads(text)
+    except UnicodeDecodeError as exc:
+        raise RequestError(f"{where}: not UTF-8 text ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise RequestError(f"{where}: not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    if isinstance(data, dict) and "request" in data and "format" in data:
+        data = data["request"]
+    return request_from_dict(data, where=where)
+
+
+def request_key(request: PlanRequest, backend: str) -> str:
+    """A canonical string for "the same plan": equal keys give equal outcomes."""
+    return json.dumps({"backend": backend, **request.to_dict()}, sort_keys=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# The shared state
+
+
+class AppState:
+    """The scenario being edited, shared by every tab.
+
+    Attributes:
+        lock: held for every read-modify-write (and while a result is published).
+        scenario: what "reset" returns to (the loaded scenario).
+        request: the scenario as edited now (full grid).
+        backend: planner back end name passed to ``plan(..., backend=...)``.
+        coarse_grid: grid of the preview plans while dragging.
+        selected: 0-based index of the selected waypoint.
+        revision: bumped by every edit that changed ``request``.
+    """
+
+    def __init__(self, request: PlanRequest, backend: str = "clarabel", coarse_grid: int = COARSE_GRID):
+        self.lock = threading.RLock()
+        self.scenario = request
+        self.request = request
+        self.backend = backend
+        self.coarse_grid = coarse_grid
+        self.selected = 0
+        self.revision = 0
+
+    def apply(self, edit: Callable[[PlanRequest], PlanRequest]) -> tuple[PlanRequest, bool]:
+        """Apply ``edit`` to the request under the lock; returns the new request and whether it changed."""
+        with self.lock:
+            new = edit(self.request)
+            changed = new != self.request
+            if changed:
+                self.request = new
+                self.revision += 1
+                self.selected = min(self.selected, len(new.waypoints) - 1)
+            return new, changed
+
+    def select(self, k: int) -> int:
+        """Select waypoint ``k`` (clamped); returns the selection."""
+        with self.lock:
+            self.selected = min(max(int(k), 0), len(self.request.waypoints) - 1)
+            return self.selected
+
+    def preview_request(self) -> PlanRequest:
+        """The current request at the coarse grid (for plans while dragging)."""
+        with self.lock:
+            return self.request.updated(grid=min(self.coarse_grid, self.request.grid))
+
+    def snapshot(self) -> dict[str, Any]:
+        """A copy of what the panels show, taken under the lock."""
+        with self.lock:
+            return {"request": self.request, "selected": self.selected, "revision": self.revision}
