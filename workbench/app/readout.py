@@ -2,16 +2,11 @@
 
 from __future__ import annotations
 
-import traceback
 from dataclasses import dataclass
-
-import numpy as np
 
 from workbench.app.state import Change
 from workbench.app.view import PlanView
-from workbench.path import PathError, joint_path
-from workbench.planner.pipeline import PlanOutcome, PlanStatus
-from workbench.robot import RobotModel
+from workbench.planner.pipeline import PlanOutcome
 
 KIND_HEADERS = (("velocity", "velocity"), ("acceleration", "accel."), ("jerk", "jerk"), ("effort", "torque"))
 
@@ -41,23 +36,17 @@ class Fault:
         return f"{self.message}{after}. The last good plan stays on screen."
 
 
-def locate_fault(outcome: PlanOutcome, robot: RobotModel, change: Change | None = None) -> Fault:
+def locate_fault(outcome: PlanOutcome, change: Change | None = None) -> Fault:
     """The fault of a failed outcome, with the waypoints to mark.
 
-    An unreachable path is rebuilt (cheap, no solve) to learn which waypoint or
-    segment failed; otherwise the waypoint just edited, if any, is the culprit.
+    The planner names an unreachable waypoint or a segment that leaves the
+    workspace; otherwise the waypoint just edited, if any, is the culprit.
     """
     marks: set[int] = set()
-    if outcome.status is PlanStatus.UNREACHABLE:
-        try:
-            joint_path(robot, np.asarray(outcome.request.waypoints, float))
-        except PathError as exc:
-            if exc.waypoint is not None:
-                marks.add(exc.waypoint)
-            if exc.segment is not None:
-                marks.update((exc.segment, exc.segment + 1))
-        except Exception:  # noqa: BLE001 -- the marking is a courtesy; never fail on it
-            traceback.print_exc()
+    if outcome.waypoint is not None:
+        marks.add(outcome.waypoint)
+    if outcome.segment is not None:
+        marks.update((outcome.segment, outcome.segment + 1))
     if not marks and change is not None and change.waypoint is not None:
         marks.add(change.waypoint)
     return Fault(outcome.status.value, outcome.message, frozenset(marks), change)

@@ -421,7 +421,7 @@ class Workbench:
                 self._clear_notes()
                 self._sync()
         else:
-            fault = locate_fault(outcome, self.robot, job.change)
+            fault = locate_fault(outcome, job.change)
             with self.state.lock:
                 self.fault = fault
                 self._sync()

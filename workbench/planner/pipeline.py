@@ -85,6 +85,8 @@ class PlanOutcome:
         verification: the time-domain check of ``samples``.
         solver: solve statistics.
         time_s, energy: duration (s) and energy ∫Σ(τ/τ̄)² dt (s) of the plan.
+        waypoint: 0-based index of the unreachable waypoint, if that is the fault.
+        segment: 0-based index of the segment (waypoint k → k+1) that leaves the workspace.
     """
 
     status: PlanStatus
@@ -100,6 +102,8 @@ class PlanOutcome:
     solver: SolverReport | None = None
     time_s: float = float("nan")
     energy: float = float("nan")
+    waypoint: int | None = None
+    segment: int | None = None
 
     @property
     def ok(self) -> bool:
@@ -225,7 +229,7 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
     try:
         path = joint_path(robot, np.array(request.waypoints))
     except PathError as exc:
-        return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits)
+        return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment)
     problem, dynamics = build_problem(robot, path, request, limits)
     base = PlanOutcome(PlanStatus.INFEASIBLE, "", request, limits, path, problem)
     reason = static_load_check(problem, request, robot)
