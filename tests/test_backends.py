@@ -30,7 +30,7 @@ def test_a_failing_fast_backend_falls_back_to_clarabel_and_says_so(monkeypatch):
     out = plan(lift().updated(grid=100), robot(), backend="banded")
     assert out.status is PlanStatus.OK and out.verification.passed
     assert out.solver.backend == "clarabel"
-    assert "fell back to clarabel" in out.message and "injected failure" in out.message
+    assert "so clarabel planned it" in out.message and "solver failed" in out.message
 
 
 def test_unknown_backend_is_invalid_input():

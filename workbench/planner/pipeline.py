@@ -4,11 +4,12 @@
 :class:`PlanOutcome` whose ``status`` says what happened and ``message`` where.
 
 Jerk loop (``jerk_method = "scp"``): solve jerk-free, then repeatedly solve with
-the jerk rows linearised at the last solution (:class:`JerkModel`), each
-iterate feasible for the discrete jerk limit and the cost non-increasing, until
-the cost settles; then verify in the time domain. If verification finds a
-limit exceeded (the continuous trajectory between grid points can differ from
-the discrete rows), that limit is tightened by the excess and the loop goes on.
+the jerk rows linearised at the last solution (:class:`JerkModel`); each pass is
+feasible for the discrete jerk limit and, for fixed rows, does not raise the
+cost. Every pass is verified in the time domain; where the continuous
+trajectory exceeds a limit (it can differ from the discrete rows between grid
+points), those rows are tightened by the excess. The loop ends when a pass
+verifies and the cost has settled (``SCP_TOLERANCE``).
 """
 
 from __future__ import annotations
@@ -211,10 +212,14 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = DEFAULT_BACKEND
     """
     start = time.perf_counter()
     outcome = _plan_with(request, robot, backend, start)
-    if backend == REFERENCE_BACKEND or outcome.status not in (PlanStatus.SOLVER_FAILED, PlanStatus.NOT_VERIFIED):
+    # A one-pass plan that does not verify is the baseline's own result, not the back end's fault.
+    suspect = outcome.status in (PlanStatus.SOLVER_FAILED, PlanStatus.SOLVER_INACCURATE) or (
+        outcome.status is PlanStatus.NOT_VERIFIED and request.jerk_method == "scp"
+    )
+    if backend == REFERENCE_BACKEND or not suspect:
         return outcome
     retry = _plan_with(request, robot, REFERENCE_BACKEND, start)
-    note = f"{backend} back end: {outcome.message}; fell back to {REFERENCE_BACKEND}"
+    note = f"the {backend} back end ended '{outcome.status.value}', so {REFERENCE_BACKEND} planned it"
     return replace(retry, message=f"{retry.message} ({note})")
 
 
@@ -264,7 +269,8 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
         samples = traj.sample(request.sample_rate_hz, dynamics)
         ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian,
                      check_torque=not request.ignore_torque, check_jerk=request.jerk)
-        return traj, samples, ver
+        where = [replace(v, s=float(traj.path_state(np.array([v.time_s]))[0][0])) for v in ver.violations]
+        return traj, samples, replace(ver, violations=where)
 
     current = problem
     scale = np.ones((problem.n_segments + 1, robot.dof))
@@ -298,7 +304,8 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
     out = replace(base, status=PlanStatus.OK, b=b, trajectory=traj, samples=samples, verification=ver, time_s=time_s, energy=energy,
                   solver=report())
     if not ver.passed:
-        return replace(out, status=PlanStatus.NOT_VERIFIED, message="verification failed: " + "; ".join(ver.failures()))
+        status = PlanStatus.SOLVER_INACCURATE if last_status == "inaccurate" else PlanStatus.NOT_VERIFIED
+        return replace(out, status=status, message="verification failed: " + "; ".join(ver.failures()))
     if last_status == "inaccurate":
         return replace(out, message="verified (the solver reported reduced accuracy)")
     return replace(out, message="verified")
