@@ -21,7 +21,6 @@ Run: ``cd /work/main && PYTHONPATH=. python benchmarks/bench_backends.py [--grid
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import statistics
 import time
@@ -35,6 +34,7 @@ from workbench.planner import banded_backend, clarabel_backend
 from workbench.planner.pipeline import build_problem
 from workbench.planner.problem import JerkModel
 from workbench.robot import load_robot
+from workbench.toppra_reference import toppra_problem
 
 
 def timed(solve, runs: int):
@@ -50,26 +50,9 @@ def timed(solve, runs: int):
 
 def toppra_solve(path, limits, grid: int, runs: int):
     """Median seconds of toppra's parameterisation and the duration of its trajectory (s)."""
-    import toppra
-    import toppra.algorithm as algo
-    from toppra import constraint
-
-    logging.getLogger("toppra").setLevel(logging.WARNING)
-    knots = path.spline.x
-    geometric = toppra.SplineInterpolator(knots, path.spline(knots))  # the same cubic spline q(s)
-    velocity = constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], axis=1))
-    acceleration = constraint.JointAccelerationConstraint(
-        np.stack([-limits.acceleration, limits.acceleration], axis=1),
-        discretization_scheme=constraint.DiscretizationType.Interpolation,
-    )
     seconds = []
     for _ in range(runs):
-        instance = algo.TOPPRA(
-            [velocity, acceleration],
-            geometric,
-            gridpoints=np.linspace(0, 1, grid + 1),
-            parametrizer="ParametrizeConstAccel",
-        )
+        instance = toppra_problem(path, limits, grid)
         start = time.perf_counter()
         instance.compute_parameterization(0, 0)
         seconds.append(time.perf_counter() - start)

@@ -15,27 +15,16 @@ import argparse
 import statistics
 import time
 
-import numpy as np
-
 from workbench.config import load_scenario
 from workbench.planner.pipeline import plan
 from workbench.robot import load_robot
+from workbench.toppra_reference import toppra_problem
 
 
 def toppra_solve_time(path, limits, grid: int) -> float:
-    import toppra
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
+    """Seconds toppra takes from problem set-up to its trajectory."""
     start = time.perf_counter()
-    spline = toppra.SplineInterpolator(path.spline.x, path.spline(path.spline.x))
-    vel = constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], 1))
-    acc = constraint.JointAccelerationConstraint(
-        np.stack([-limits.acceleration, limits.acceleration], 1),
-        discretization_scheme=constraint.DiscretizationType.Interpolation,
-    )
-    inst = algo.TOPPRA([vel, acc], spline, gridpoints=np.linspace(0, 1, grid + 1), parametrizer="ParametrizeConstAccel")
-    inst.compute_trajectory()
+    toppra_problem(path, limits, grid).compute_trajectory(0, 0)
     return time.perf_counter() - start
 
 

@@ -5,22 +5,8 @@ import pytest
 from _core import lift, random_waypoints, robot
 
 from workbench.planner.pipeline import PlanStatus, plan
+from workbench.toppra_reference import toppra_duration
 from workbench.verify import finite_differences
-
-
-def toppra_duration(path, limits, grid):
-    import toppra
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
-
-    spline = toppra.SplineInterpolator(path.spline.x, path.spline(path.spline.x))
-    vel = constraint.JointVelocityConstraint(np.stack([-limits.velocity, limits.velocity], 1))
-    acc = constraint.JointAccelerationConstraint(
-        np.stack([-limits.acceleration, limits.acceleration], 1),
-        discretization_scheme=constraint.DiscretizationType.Interpolation,
-    )
-    inst = algo.TOPPRA([vel, acc], spline, gridpoints=np.linspace(0, 1, grid + 1), parametrizer="ParametrizeConstAccel")
-    return inst.compute_trajectory().duration
 
 
 def test_time_optimal_duration_matches_toppra():
