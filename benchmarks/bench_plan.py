@@ -1,6 +1,6 @@
 """Plan time of the full pipeline (path → verified trajectory), next to toppra and the one-pass baseline.
 
-Usage: python benchmarks/bench_plan.py [--runs 5] [--grids 250,1000] [--backend NAME]
+Usage: python benchmarks/bench_plan.py [--runs 5] [--grids 250,1000] [--backends banded,clarabel]
 
 For each grid and η₁ it prints the median wall time of `plan()` (jerk-limited, SCP
 loop, verified), its jerk-loop passes and solves, the median time of the paper's
@@ -29,6 +29,7 @@ def toppra_solve_time(path, limits, grid: int) -> float:
 
 
 def median_plan(request, robot, backend, runs):
+    plan(request, robot, backend=backend)  # warm-up: imports and caches are not what is measured
     times, out = [], None
     for _ in range(runs):
         start = time.perf_counter()
@@ -41,20 +42,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--grids", default="250,1000")
-    parser.add_argument("--backend", default="clarabel")
+    parser.add_argument("--backends", default="banded,clarabel", help="comma-separated back ends, side by side")
     args = parser.parse_args()
     robot = load_robot()
     lift = load_scenario("lift")
-    print(f"backend {args.backend}, lift scenario, 70 kg, gravity included, medians of {args.runs} runs")
-    print(f"{'grid':>5} {'eta':>4} {'plan s':>8} {'verified':>8} {'T s':>7} {'passes':>6} {'solves':>6} "
+    print(f"lift scenario, 70 kg, gravity included, jerk-limited, medians of {args.runs} runs")
+    print(f"{'backend':>8} {'grid':>5} {'eta':>4} {'plan s':>8} {'verified':>8} {'T s':>7} {'passes':>6} {'solves':>6} "
           f"{'one-pass s':>10} {'1p T s':>7} {'1p ok':>5} {'toppra s':>9} {'plan/toppra':>11}")
     for grid in (int(g) for g in args.grids.split(",")):
-        for eta in (1.0, 0.5, 0.0):
+        for eta, backend in ((e, b) for e in (1.0, 0.5, 0.0) for b in args.backends.split(",")):
             request = lift.updated(grid=grid, eta=eta)
-            t_plan, out = median_plan(request, robot, args.backend, args.runs)
-            t_one, one = median_plan(request.updated(jerk_method="one-pass"), robot, args.backend, args.runs)
-            t_top = statistics.median(toppra_solve_time(out.path, out.limits, grid) for _ in range(args.runs))
-            print(f"{grid:5d} {eta:4.1f} {t_plan:8.3f} {str(out.ok):>8} {out.time_s:7.3f} "
+            t_plan, out = median_plan(request, robot, backend, args.runs)
+            t_one, one = median_plan(request.updated(jerk_method="one-pass"), robot, backend, args.runs)
+            t_top = statistics.median([toppra_solve_time(out.path, out.limits, grid) for _ in range(args.runs + 1)][1:])
+            print(f"{backend:>8} {grid:5d} {eta:4.1f} {t_plan:8.3f} {str(out.ok):>8} {out.time_s:7.3f} "
                   f"{out.solver.scp_iterations:6d} {out.solver.solves:6d} {t_one:10.3f} {one.time_s:7.3f} "
                   f"{str(one.verification.passed if one.verification else False):>5} {t_top:9.4f} {t_plan / t_top:11.1f}")
 
