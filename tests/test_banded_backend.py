@@ -251,3 +251,118 @@ def test_limits_without_strict_interior_are_relaxed_a_hair():
     result = banded_backend.solve(problem)
     assert "relaxed" in result.message
     assert_agrees(problem, reference.b, result)
+
+
+def _standing_joint(problem: PlanningProblem, joint: int = 1) -> PlanningProblem:
+    """The problem with joint ``joint``'s acceleration rows zeroed on the first third of the
+    segments (as if it stood still there): those rows have no unknowns left."""
+    acc = problem.acceleration
+    cut = problem.n_segments // 3
+    a_coef, b_coef, offset = acc.a_coef.copy(), acc.b_coef.copy(), acc.offset.copy()
+    for arr in (a_coef, b_coef, offset):
+        arr[:cut, joint] = 0.0
+    return dataclasses.replace(
+        problem, acceleration=dataclasses.replace(acc, a_coef=a_coef, b_coef=b_coef, offset=offset)
+    )
+
+
+def _expected_slacks(problem: PlanningProblem, b: np.ndarray, beta: float, jerk: JerkModel | None) -> np.ndarray:
+    """Every row's c − A x at b (N+1,), from the problem's own numpy rows, in no particular order."""
+    a, b_mid, _ = problem.split(b)
+    x_cap = np.minimum(problem.velocity.b_max[1:-1] / beta, banded_backend.X_CAP)
+    parts = [1 - b[1:-1] / beta / x_cap, b[1:-1] / beta]
+    for rows in [problem.acceleration] + ([problem.torque] if problem.torque is not None else []):
+        value = rows.evaluate(a, b_mid) / rows.bound
+        parts += [1 - value, 1 + value]
+    if jerk is not None:
+        limit = (jerk.rows.bound * jerk.scale) * jerk.gap_ref[:, None]
+        change = JerkRows.difference(jerk.rows.acceleration.evaluate(a, b_mid)) / limit
+        gap = (jerk.gap_ref + jerk.gradient @ (b - jerk.b_ref)) / jerk.gap_ref
+        parts += [gap[:, None] - change, gap[:, None] + change]
+    return np.sort(np.concatenate([p.ravel() for p in parts]))
+
+
+@pytest.mark.parametrize("standing", [False, True])
+def test_stencil_rows_are_the_problem_rows(standing):
+    """The stencil rows hold the problem's rows (checked from its own numpy rows), and Aᵀv,
+    (Aᵀv, |A|ᵀv) and the band of Aᵀ diag(d) A match the dense matrix of A x."""
+    problem, reference, _ = _jerk_free(0, "included", 0.5)
+    model = _jerk_model(problem, reference.b)
+    if standing:
+        problem = _standing_joint(problem)
+    beta = 0.7 * float(np.median(problem.velocity.b_max))
+    _, rows, _, consistent = banded_backend._build(problem, model, beta)
+    assert consistent
+    m = problem.n_segments - 1
+    rng = np.random.default_rng(3)
+    x = rng.uniform(0.1, 1.0, m) * reference.b[1:-1] / beta
+    b = beta * np.concatenate([[0.0], x, [0.0]])
+    expected = _expected_slacks(problem, b, beta, model)
+    if standing:  # rows without unknowns (c − A x ≡ 1 ∓ 0, both sides) are left out of the stencil rows
+        n_empty = 2 * (problem.n_segments // 3)
+        assert len(expected) - len(rows.rhs) == n_empty
+        ones = np.flatnonzero(expected == 1.0)
+        assert len(ones) >= n_empty
+        expected = np.delete(expected, ones[:n_empty])
+    got = np.sort(rows.slack(x))
+    assert got == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    dense = np.stack([rows.ax(e) for e in np.eye(m)], axis=1)  # (K, m)
+    assert rows.ax(x) == pytest.approx(dense @ x, rel=1e-12, abs=1e-12)
+    assert rows.slack(x) == pytest.approx(rows.rhs - dense @ x, rel=1e-12, abs=1e-12)
+    v = rng.uniform(0.0, 1.0, len(rows.rhs))
+    signed, absolute = rows.rmatvec_pair(v)
+    assert rows.rmatvec(v) == pytest.approx(dense.T @ v, rel=1e-12, abs=1e-12)
+    assert signed == pytest.approx(dense.T @ v, rel=1e-12, abs=1e-12)
+    assert absolute == pytest.approx(np.abs(dense).T @ v, rel=1e-12, abs=1e-12)
+    gram = dense.T @ (v[:, None] * dense)
+    band = rows.gram(v)
+    assert rows.width == 3 and band.shape == (3, m)
+    for k in range(3):
+        assert band[k, : m - k] == pytest.approx(np.diagonal(gram, -k), rel=1e-12, abs=1e-9)
+        assert not band[k, m - k :].any()
+    assert np.count_nonzero(np.triu(gram, 3)) == 0  # bandwidth 2
+
+
+def test_objective_and_its_derivatives():
+    """f is the problem's η₁T + (1−η₁)E; gradient and Hessian band match central differences."""
+    problem, reference, _ = _jerk_free(1, "compensated", 0.5)
+    beta = float(np.median(problem.velocity.b_max))
+    obj, _, _, _ = banded_backend._build(problem, None, beta)
+    x = reference.b[1:-1] / beta * np.random.default_rng(4).uniform(0.5, 1.0, problem.n_segments - 1)
+    b = beta * np.concatenate([[0.0], x, [0.0]])
+    point = obj.at(x)
+    assert point.f == pytest.approx(problem.objective(b), rel=1e-12)
+    grad, band = obj.derivatives(point)
+    h = 1e-6 * x
+    for j in (0, 1, len(x) // 2, len(x) - 2, len(x) - 1):
+        e = np.zeros_like(x)
+        e[j] = h[j]
+        assert grad[j] == pytest.approx((obj.value(x + e) - obj.value(x - e)) / (2 * h[j]), rel=1e-5)
+        g_plus, _ = obj.derivatives(obj.at(x + e))
+        g_minus, _ = obj.derivatives(obj.at(x - e))
+        column = (g_plus - g_minus) / (2 * h[j])  # Hessian column j
+        assert band[0, j] == pytest.approx(column[j], rel=1e-5)
+        if j + 1 < len(x):
+            assert band[1, j] == pytest.approx(column[j + 1], rel=1e-5, abs=1e-8 * abs(band[0, j]))
+        near = [i for i in (j - 1, j, j + 1) if 0 <= i < len(x)]
+        assert np.abs(np.delete(column, near)).max() <= 1e-8 * abs(band[0, j])  # tridiagonal
+
+
+def test_rows_without_unknowns():
+    """A joint standing still on part of the path: its rows there have no unknowns. They are
+    left out when they hold (the plan still agrees with Clarabel) and prove infeasibility when not."""
+    problem, _, _ = _jerk_free(0, "included", 0.5)
+    problem = _standing_joint(problem)
+    clarabel = _clarabel(problem)
+    assert clarabel.status == "optimal"
+    assert_agrees(problem, clarabel.b, banded_backend.solve(problem))
+    model = _jerk_model(problem, clarabel.b)
+    assert_agrees(
+        problem, _clarabel(problem, model).b, banded_backend.solve(problem, model, warm_start=clarabel.b), model
+    )
+    acc = problem.acceleration
+    offset = acc.offset.copy()
+    offset[0, 1] = 2.0 * acc.bound[1]  # |0·b + offset| ≤ bound fails whatever b is
+    violated = dataclasses.replace(problem, acceleration=dataclasses.replace(acc, offset=offset))
+    result = banded_backend.solve(violated)
+    assert result.status == "infeasible" and result.b is None, result.message

@@ -22,8 +22,10 @@ The rows of ``A x ≤ c``, each normalised to a right side of order one:
 
 Every row touches at most three neighbouring grid values and every objective
 term two, so the Newton matrix ``∇²f + Aᵀ diag(λ/s) A`` is banded (bandwidth 1
-without jerk rows, 2 with them) and one Newton step costs O(N):
-:func:`scipy.linalg.cholesky_banded` plus two back-substitutions.
+without jerk rows, 2 with them) and one Newton step costs O(N): a banded
+Cholesky factorisation (LAPACK dpbtrf) plus two back-substitutions. A is never
+formed as a matrix: the rows are kept as dense stencils (coefficients per grid
+position), and A x, Aᵀv and Aᵀ diag(d) A are vectorised over the positions.
 
 Iterations: Mehrotra's predictor (an affine step gives the centring σ) and
 corrector, a merit line search on the barrier function ``f − σμ Σ log s`` for
@@ -50,8 +52,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
-import scipy.sparse as sp
-from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dpbtrf, dpbtrs
 
 from workbench.limits import MidpointRows
 from workbench.planner.problem import JerkModel, PlanningProblem, SolveResult
@@ -74,70 +76,229 @@ RESID_TOL = 1e-10  # dual residual ‖∇f + Aᵀλ‖∞ over ‖∇f‖∞ + �
 
 
 @dataclass(frozen=True)
+class _Block:
+    """A block of rows as dense stencils: J rows on each of P consecutive grid positions.
+
+    Row (j, p) is ``Σ_w coef[w, j, p] · x̃[first + p + w]``, x̃ the full grid (indices −1 … N+1)
+    in x units, zero outside the interior 1 … N−1 (coefficients there are zeroed). With
+    ``sides = 2`` the block holds the rows ``+A`` and then ``−A`` (a two-sided row
+    ``|A x + o| ≤ 1``), so A x and the sums over rows are formed once for both.
+
+    Attributes:
+        first: full-grid index of stencil entry 0 at position 0.
+        coef: (W, J, P) coefficients per unit x.
+        sides: 1, or 2 for the rows ±A.
+        keep: (J, P) rows that have an interior coefficient, or None for all.
+        offset: index of the block's first row in the row vector.
+        size: rows per side (J·P, or the kept ones).
+        both: (2, W, J, P) coef and |coef|.
+        prods: (W(W+1)/2, J, P) coef[p]·coef[q] for p ≤ q in the order of ``pairs``.
+        pairs: the (p, q) of ``prods``.
+    """
+
+    first: int
+    coef: npt.NDArray[np.float64]
+    sides: int
+    keep: npt.NDArray[np.bool_] | None
+    offset: int
+    size: int
+    both: npt.NDArray[np.float64]
+    prods: npt.NDArray[np.float64]
+    pairs: tuple[tuple[int, int], ...]
+
+    def rows_of(self, v: npt.NDArray[np.float64], add: bool = False) -> npt.NDArray[np.float64]:
+        """Per-row values v (K,) of the block as (J, P), the two sides combined: ``v₊ − v₋``
+        (the weights of +A and −A in Aᵀv), or ``v₊ + v₋`` if ``add`` (in Aᵀ diag(v) A)."""
+        o, k = self.offset, self.size
+        vb = v[o : o + k]
+        if self.sides == 2:
+            vb = vb + v[o + k : o + 2 * k] if add else vb - v[o + k : o + 2 * k]
+        if self.keep is None:
+            return vb.reshape(self.coef.shape[1:])
+        full = np.zeros(self.coef.shape[1:])
+        full[self.keep] = vb
+        return full
+
+    def rows_pair(self, v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """(2, J, P): :meth:`rows_of` without and with ``add``, for a two-sided block."""
+        o, k = self.offset, self.size
+        out = np.empty((2, k))
+        np.subtract(v[o : o + k], v[o + k : o + 2 * k], out=out[0])
+        np.add(v[o : o + k], v[o + k : o + 2 * k], out=out[1])
+        if self.keep is None:
+            return out.reshape(2, *self.coef.shape[1:])
+        full = np.zeros((2, *self.coef.shape[1:]))
+        full[:, self.keep] = out
+        return full
+
+
+@dataclass(frozen=True)
 class _Rows:
     """Linear rows ``A x ≤ c`` on the m = N−1 interior unknowns x, each normalised.
 
-    Each row is a 3-wide stencil on the full grid, ``Σ_p coef[k, p] · x[start[k] + p]``
-    with grid indices −1 … N+1 (x there is 0 outside the interior 1 … N−1).
+    Row order: x/x̄ ≤ 1 (m rows), −x ≤ 0 (m rows), then the stencil blocks. All
+    products with A are formed from the stencils (vectorised over positions): no
+    sparse matrices.
 
     Attributes:
-        start: (K,) full-grid index of each row's first stencil entry.
-        coef: (K, 3) coefficients per unit x.
+        n: segments N.
+        inv_cap: (m,) 1/x̄ of the rows x/x̄ ≤ 1; inv_cap2 its square.
+        blocks: the stencil blocks.
         rhs: (K,) right sides c.
-        matrix: (K, m) the same rows as a sparse matrix.
-        width: 2 if no row uses its third stencil entry (bandwidth 1), else 3.
-        gram_map: (width·m, K) sparse map from row weights d to the lower band of Aᵀ diag(d) A.
         floor: (K,) True for the rows −x ≤ 0 (f is defined for x > 0 only: never relaxed).
+        width: rows of the lower band of Aᵀ diag(d) A (2 or 3).
     """
 
-    start: npt.NDArray[np.int64]
-    coef: npt.NDArray[np.float64]
+    n: int
+    inv_cap: npt.NDArray[np.float64]
+    inv_cap2: npt.NDArray[np.float64]
+    blocks: tuple[_Block, ...]
     rhs: npt.NDArray[np.float64]
-    matrix: sp.csr_matrix
-    width: int
-    gram_map: sp.csr_matrix
     floor: npt.NDArray[np.bool_]
+    width: int
 
     @classmethod
-    def build(cls, start, coef, rhs, n: int, floor) -> _Rows:
-        """Rows from stencils (K,), (K, 3), right sides (K,) and floor flags (K,) on n segments."""
-        start = np.asarray(start, np.int64)
-        m = n - 1
-        cols = start[:, None] + np.arange(3) - 1  # interior index of each stencil entry
-        keep = (cols >= 0) & (cols < m) & (np.asarray(coef) != 0)
-        coef = np.where(keep, coef, 0.0)  # entries on b⁰, b^N and beyond drop out
-        rows = np.broadcast_to(np.arange(len(start))[:, None], cols.shape)
-        matrix = sp.csr_matrix((coef[keep], (rows[keep], cols[keep])), shape=(len(start), m))
-        width = 3 if np.any(coef[:, 2] != 0) else 2
-        # Row k adds d_k·coef_p·coef_q to entry (col_q, col_p) of AᵀDA, i.e. band[q−p, col_p]:
-        # a fixed linear map of d, assembled once so each Newton step is one sparse product.
-        entry, row, value = [], [], []
-        for p in range(width):
-            for q in range(p, width):
-                use = keep[:, p] & keep[:, q]
-                entry.append((q - p) * m + cols[use, p])
-                row.append(np.flatnonzero(use))
-                value.append(coef[use, p] * coef[use, q])
-        gram_map = sp.csr_matrix(
-            (np.concatenate(value), (np.concatenate(entry), np.concatenate(row))), shape=(width * m, len(start))
-        )
-        return cls(start, coef, np.asarray(rhs, float), matrix, width, gram_map, np.asarray(floor, bool))
+    def build(cls, n: int, cap: np.ndarray, specs) -> tuple[_Rows, bool]:
+        """Rows from the box x ≤ x̄ (m,) and stencil specs ``(first, coef (W, J, P), sides, rhs (sides, J, P))``.
 
-    def subset(self, keep: npt.NDArray[np.bool_], n: int) -> _Rows:
-        """The rows where ``keep`` (K,) is true."""
-        return _Rows.build(self.start[keep], self.coef[keep], self.rhs[keep], n, self.floor[keep])
+        Rows without an interior coefficient are left out. Returns (rows, False if one of
+        those is violated, i.e. 0 ≤ c fails).
+        """
+        m = n - 1
+        inv_cap = 1.0 / cap
+        rhs = [np.ones(m), np.zeros(m)]
+        blocks, offset, width, consistent = [], 2 * m, 2, True
+        for first, coef, sides, block_rhs in specs:
+            coef = np.array(coef, float, order="C")  # own copy: entries on b⁰, b^N and beyond are zeroed
+            n_w, _, n_p = coef.shape
+            for w in range(n_w):
+                grid = first + w + np.arange(n_p)
+                coef[w][:, (grid <= 0) | (grid >= n)] = 0.0
+            empty = ~np.any(coef != 0, axis=0)
+            keep = None
+            block_rhs = np.asarray(block_rhs, float).reshape(sides, *empty.shape)
+            if empty.any():
+                consistent = consistent and bool(np.all(block_rhs[:, empty] > 0))
+                keep = ~empty
+                if not keep.any():
+                    continue
+            size = int(keep.sum()) if keep is not None else empty.size
+            for side in block_rhs:
+                rhs.append(side[keep] if keep is not None else side.ravel())
+            if n_w == 3 and np.any(coef[2] != 0):
+                width = 3
+            pairs = tuple((p, q) for p in range(n_w) for q in range(p, n_w))
+            prods = np.stack([coef[p] * coef[q] for p, q in pairs])
+            both = np.stack([coef, np.abs(coef)])
+            blocks.append(_Block(first, coef, sides, keep, offset, size, both, prods, pairs))
+            offset += sides * size
+        rhs = np.concatenate(rhs)
+        floor = np.zeros(len(rhs), bool)
+        floor[m : 2 * m] = True
+        return cls(n, inv_cap, inv_cap**2, tuple(blocks), rhs, floor, width), consistent
 
     def relaxed(self, by: float) -> _Rows:
         """Every row but the floor rows loosened by ``by`` (of its normalised bound)."""
         return replace(self, rhs=self.rhs + by * ~self.floor)
 
+    def _padded(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """x on the full grid −1 … N+1 (N+3,), zero outside the interior."""
+        full = np.zeros(self.n + 3)
+        full[2 : self.n + 1] = x
+        return full
+
+    @staticmethod
+    def _block_ax(blk: _Block, full: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """A x (size,) of one side of a block for the padded x."""
+        n_p = blk.coef.shape[2]
+        i = blk.first + 1
+        t = blk.coef[0] * full[i : i + n_p]
+        for w in range(1, blk.coef.shape[0]):
+            t += blk.coef[w] * full[i + w : i + w + n_p]
+        return t[blk.keep] if blk.keep is not None else t.ravel()
+
+    def ax(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """A x (K,)."""
+        m = self.n - 1
+        out = np.empty(len(self.rhs))
+        np.multiply(x, self.inv_cap, out=out[:m])
+        np.negative(x, out=out[m : 2 * m])
+        full = self._padded(x)
+        for blk in self.blocks:
+            t = self._block_ax(blk, full)
+            o, k = blk.offset, blk.size
+            out[o : o + k] = t
+            if blk.sides == 2:
+                np.negative(t, out=out[o + k : o + 2 * k])
+        return out
+
     def slack(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """c − A x (K,)."""
-        return self.rhs - self.matrix @ x
+        m = self.n - 1
+        rhs = self.rhs
+        out = np.empty(len(rhs))
+        np.subtract(rhs[:m], x * self.inv_cap, out=out[:m])
+        np.add(rhs[m : 2 * m], x, out=out[m : 2 * m])
+        full = self._padded(x)
+        for blk in self.blocks:
+            t = self._block_ax(blk, full)
+            o, k = blk.offset, blk.size
+            np.subtract(rhs[o : o + k], t, out=out[o : o + k])
+            if blk.sides == 2:
+                np.add(rhs[o + k : o + 2 * k], t, out=out[o + k : o + 2 * k])
+        return out
+
+    def rmatvec(self, v: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Aᵀ v (m,) for v (K,)."""
+        m = self.n - 1
+        full = np.zeros(self.n + 3)
+        for blk in self.blocks:
+            y = np.einsum("wjp,jp->wp", blk.coef, blk.rows_of(v))
+            i, n_p = blk.first + 1, blk.coef.shape[2]
+            for w in range(len(y)):
+                full[i + w : i + w + n_p] += y[w]
+        return full[2 : self.n + 1] + (v[:m] * self.inv_cap - v[m : 2 * m])
+
+    def rmatvec_pair(self, v: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+        """(Aᵀ v, |A|ᵀ v), each (m,), for v (K,)."""
+        m, n = self.n - 1, self.n
+        full = np.zeros((2, n + 3))
+        for blk in self.blocks:
+            if blk.sides == 1:
+                y = np.einsum("swjp,jp->swp", blk.both, blk.rows_of(v))
+            else:
+                y = np.einsum("swjp,sjp->swp", blk.both, blk.rows_pair(v))
+            i, n_p = blk.first + 1, blk.coef.shape[2]
+            for w in range(y.shape[1]):
+                full[:, i + w : i + w + n_p] += y[:, w]
+        box = v[:m] * self.inv_cap
+        return full[0, 2 : n + 1] + (box - v[m : 2 * m]), full[1, 2 : n + 1] + (box + v[m : 2 * m])
 
     def gram(self, d: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Aᵀ diag(d) A (m, m) as a lower band (width, m): ``band[k, j] = M[j+k, j]``."""
-        return (self.gram_map @ d).reshape(self.width, -1)
+        m = self.n - 1
+        full = np.zeros((self.width, self.n + 3))
+        np.multiply(d[:m], self.inv_cap2, out=full[0, 2 : self.n + 1])
+        full[0, 2 : self.n + 1] += d[m : 2 * m]
+        for blk in self.blocks:
+            g = np.einsum("kjp,jp->kp", blk.prods, blk.rows_of(d, add=True))
+            i, n_p = blk.first + 1, blk.coef.shape[2]
+            for row, (p, q) in zip(g, blk.pairs):
+                # Row (j, p) adds d·coef_p·coef_q to entry (col_q, col_p), i.e. band[q−p, col_p].
+                full[q - p, i + p : i + p + n_p] += row
+        return full[:, 2 : self.n + 1]
+
+
+@dataclass(frozen=True)
+class _Point:
+    """The objective's per-segment quantities at one x (see :meth:`_Objective.at`)."""
+
+    b: npt.NDArray[np.float64]  # (N+1,) β·[0, x, 0]
+    root: npt.NDArray[np.float64]  # (N+1,) √b
+    inv_r: npt.NDArray[np.float64]  # (N,) 1/(√bⁿ + √bⁿ⁺¹)
+    u: npt.NDArray[np.float64]  # (n, N) normalised energy torques
+    h: npt.NDArray[np.float64]  # (N,) η₁ + (1−η₁)‖uⁿ‖²
+    f: float
 
 
 @dataclass(frozen=True)
@@ -148,8 +309,9 @@ class _Objective:
         ds: (N,) segment lengths Δs.
         eta: η₁.
         beta: scale β of b (1/s²).
-        du: (N, n, 2) ∂uⁿ/∂(bⁿ, bⁿ⁺¹) of the normalised energy torques u = τ/τ̄ (per unit b).
-        u0: (N, n) their constant part.
+        du: (2, n, N) ∂uⁿ/∂(bⁿ, bⁿ⁺¹) of the normalised energy torques u = τ/τ̄ (per unit b;
+            joint-major, so sums over joints are vectorised over segments).
+        u0: (n, N) their constant part.
     """
 
     ds: npt.NDArray[np.float64]
@@ -158,49 +320,63 @@ class _Objective:
     du: npt.NDArray[np.float64]
     u0: npt.NDArray[np.float64]
 
-    def _segments(self, x):
-        b = self.beta * np.concatenate([[0.0], x, [0.0]])
-        root = np.sqrt(np.maximum(b, 0.0))
-        r = root[:-1] + root[1:]
-        u = self.du[..., 0] * b[:-1, None] + self.du[..., 1] * b[1:, None] + self.u0
-        h = self.eta + (1 - self.eta) * (u**2).sum(axis=1)
-        return b, root, r, u, h
+    def at(self, x: npt.NDArray[np.float64]) -> _Point:
+        """f and its per-segment terms at x (m,), x > 0."""
+        b = np.zeros(len(self.ds) + 1)
+        np.multiply(x, self.beta, out=b[1:-1])
+        root = np.sqrt(b)
+        inv_r = 1.0 / (root[:-1] + root[1:])
+        u = self.du[0] * b[:-1]
+        u += self.du[1] * b[1:]
+        u += self.u0
+        h = np.einsum("jn,jn->n", u, u)
+        h *= 1 - self.eta
+        h += self.eta
+        f = 2 * float(np.multiply(self.ds * h, inv_r).sum())
+        return _Point(b, root, inv_r, u, h, f)
 
     def value(self, x: npt.NDArray[np.float64]) -> float:
         """f(x) (s); inf outside the domain x > 0."""
         if np.any(x <= 0):
             return np.inf
-        _, _, r, _, h = self._segments(x)
-        return float((2 * self.ds * h / r).sum())
+        return self.at(x).f
 
-    def derivatives(self, x: npt.NDArray[np.float64]) -> tuple[float, np.ndarray, np.ndarray]:
-        """f (s), gradient (m,) and Hessian as a lower band (2, m), in x units."""
-        b, root, r, u, h = self._segments(x)
-        n = len(self.ds)
-        with np.errstate(divide="ignore"):
-            d_root = np.where(b > 0, 0.5 / root, 0.0)  # d√b/db; b⁰, b^N are fixed
-            curv = np.where(b > 0, 0.25 / (b * root), 0.0)  # −d²√b/db²
-        grad_r = np.stack([d_root[:-1], d_root[1:]], axis=-1)  # (N, 2)
-        w_eta = -np.sqrt(self.eta) * grad_r / r[:, None]  # W row of the constant √η₁
-        w_tau = np.sqrt(1 - self.eta) * (self.du - u[..., None] * (grad_r / r[:, None])[:, None, :])  # (N, n, 2)
-        wtw = w_eta[:, :, None] * w_eta[:, None, :] + (w_tau[..., :, None] * w_tau[..., None, :]).sum(axis=1)
+    def derivatives(self, pt: _Point) -> tuple[np.ndarray, np.ndarray]:
+        """Gradient (m,) and Hessian as a lower band (2, m) at a point, in x units.
+
+        The Hessian per segment is assembled as a sum of squares, ``(2/r) WᵀW + (h/r²)(−∇²r)``
+        with ``W = ∂u/∂b − u ∇rᵀ/r`` (u with the constant √η₁ as an extra entry), so it is
+        positive semidefinite in floating point too.
+        """
+        eta, inv_r, h, u = self.eta, pt.inv_r, pt.h, pt.u
+        n, n_joint = len(self.ds), len(u)
+        d_root = np.zeros(n + 1)  # d√b/db; b⁰, b^N are fixed
+        np.divide(0.5, pt.root[1:-1], out=d_root[1:-1])
+        curv = np.zeros(n + 1)  # −d²√b/db²
+        np.divide(0.25, pt.b[1:-1] * pt.root[1:-1], out=curv[1:-1])
+        grad_r = np.stack([d_root[:-1], d_root[1:]])  # (2, N): ∇r of each segment
+        ratio = grad_r * inv_r  # ∇r/r
+        w = np.empty((2, n_joint + 1, n))  # rows of W: √(1−η₁)(∂uⱼ/∂b − uⱼ ∇r/r) and −√η₁ ∇r/r
+        np.multiply(u, ratio[:, None, :], out=w[:, :n_joint])
+        np.subtract(self.du, w[:, :n_joint], out=w[:, :n_joint])
+        w[:, :n_joint] *= np.sqrt(1 - eta)
+        np.multiply(ratio, -np.sqrt(eta), out=w[:, n_joint])
         weight = 2 * self.ds
-        hess = (weight * 2 / r)[:, None, None] * wtw
-        hess[:, 0, 0] += weight * h / r**2 * curv[:-1]
-        hess[:, 1, 1] += weight * h / r**2 * curv[1:]
-        grad_h = 2 * (1 - self.eta) * (u[..., None] * self.du).sum(axis=1)
-        grad_seg = weight[:, None] * (grad_h / r[:, None] - (h / r**2)[:, None] * grad_r)
-        grad = np.zeros(n + 1)
-        grad[:-1] += grad_seg[:, 0]
-        grad[1:] += grad_seg[:, 1]
-        diag = np.zeros(n + 1)
-        diag[:-1] += hess[:, 0, 0]
-        diag[1:] += hess[:, 1, 1]
+        hess = np.einsum("pjn,qjn->pqn", w, w)  # (2, 2, N) WᵀW
+        hess *= weight * 2 * inv_r
+        hr2 = weight * h * inv_r**2
+        hess[0, 0] += hr2 * curv[:-1]
+        hess[1, 1] += hr2 * curv[1:]
+        # Gradient per segment: weight·(∇h/r − h ∇r/r²), ∇h = 2(1−η₁) Σⱼ uⱼ ∂uⱼ/∂b.
+        grad_h = np.einsum("jn,pjn->pn", u, self.du)
+        grad_h *= 2 * (1 - eta)
+        grad_seg = weight * (grad_h * inv_r - (h * inv_r) * ratio)
+        beta = self.beta
+        grad = beta * (grad_seg[0, 1:] + grad_seg[1, :-1])  # interior j: left end of segment j, right end of j−1
         band = np.zeros((2, n - 1))
-        band[0] = diag[1:-1]
-        band[1, :-1] = hess[1:-1, 0, 1]  # between interior j and j+1 = segment j+1
-        f = float((weight * h / r).sum())
-        return f, self.beta * grad[1:-1], self.beta**2 * band
+        np.multiply(hess[0, 0, 1:] + hess[1, 1, :-1], beta**2, out=band[0])
+        np.multiply(hess[0, 1, 1:-1], beta**2, out=band[1, :-1])  # between interior j and j+1 = segment j+1
+        return grad, band
 
 
 def _midpoint_stencil(rows: MidpointRows, ds: np.ndarray, scale: np.ndarray | None = None):
@@ -211,18 +387,16 @@ def _midpoint_stencil(rows: MidpointRows, ds: np.ndarray, scale: np.ndarray | No
     return coef / scale[..., None], rows.offset / scale
 
 
-def _two_sided(coef: np.ndarray, offset: np.ndarray):
-    """Stencils (2·N·n, 3), rows |coef·b + offset| ≤ 1 as two one-sided rows, start = segment."""
-    n_seg, n_joint, _ = coef.shape
-    start = np.repeat(np.arange(n_seg), n_joint)
-    flat = coef.reshape(-1, 2)
-    stencil = np.concatenate([flat, np.zeros((len(flat), 1))], axis=1)
-    off = offset.ravel()
-    return np.concatenate([start, start]), np.concatenate([stencil, -stencil]), np.concatenate([1 - off, 1 + off])
+def _two_sided(stencils, beta: float):
+    """Stencil spec of the rows |coef·b + offset| ≤ 1 for (coef (N, n, 2), offset (N, n)) pairs, at
+    segments 0 … N−1: one block (2, J, N) on (bⁿ, bⁿ⁺¹), per unit x, J the rows per segment."""
+    coef = np.concatenate([c for c, _ in stencils], axis=1)
+    off = np.concatenate([o for _, o in stencils], axis=1).T
+    return 0, beta * coef.transpose(2, 1, 0), 2, np.stack([1 - off, 1 + off])
 
 
-def _jerk_stencil(jerk: JerkModel, ds: np.ndarray):
-    """The linearised jerk rows as stencils (2·(N+1)·n, 3) starting at r−1, and right sides."""
+def _jerk_stencil(jerk: JerkModel, ds: np.ndarray, beta: float):
+    """Stencil spec of the linearised jerk rows: (3, 2n, N+1) on (b^{r−1}, b^r, b^{r+1}), up then down rows."""
     n = len(ds)
     coef, offset = _midpoint_stencil(jerk.rows.acceleration, ds, scale=np.ones(jerk.rows.bound.shape))
     n_joint = coef.shape[1]
@@ -231,61 +405,38 @@ def _jerk_stencil(jerk: JerkModel, ds: np.ndarray):
     pad_o = np.zeros((n + 2, n_joint))
     pad_o[1:-1] = offset
     prev, cur = pad_c[:-1], pad_c[1:]  # q̈^{r−1}, q̈^r for r = 0 … N (zero beyond the ends)
-    diff = np.stack([-prev[..., 0], cur[..., 0] - prev[..., 1], cur[..., 1]], axis=-1)  # on b^{r−1}, b^r, b^{r+1}
+    diff = np.stack([-prev[..., 0], cur[..., 0] - prev[..., 1], cur[..., 1]])  # (3, N+1, n) on b^{r−1}, b^r, b^{r+1}
     diff_o = pad_o[1:] - pad_o[:-1]
-    g = sp.coo_matrix(jerk.gradient)
+    g = jerk.gradient.tocoo()
     if g.nnz and np.max(np.abs(g.row - g.col)) > 1:
         raise ValueError("JerkModel.gradient must be tridiagonal (a gap couples neighbouring grid values only)")
-    g_st = np.zeros((n + 1, 3))
-    np.add.at(g_st, (g.row, g.col - g.row + 1), g.data)
+    g_st = np.bincount(3 * g.row + (g.col - g.row + 1), weights=g.data, minlength=3 * (n + 1)).reshape(n + 1, 3)
     gap = jerk.gap_ref
     limit = (jerk.rows.bound * jerk.scale) * gap[:, None]  # (N+1, n)
     base = 1 - (jerk.gradient @ jerk.b_ref) / gap  # (N+1,)
-    lin = g_st / gap[:, None]  # linearised gap over gap_ref
-    up = diff / limit[..., None] - lin[:, None, :]
-    down = -diff / limit[..., None] - lin[:, None, :]
-    start = np.repeat(np.arange(-1, n), n_joint)
-    rhs_up = (base[:, None] - diff_o / limit).ravel()
-    rhs_down = (base[:, None] + diff_o / limit).ravel()
-    return (
-        np.concatenate([start, start]),
-        np.concatenate([up.reshape(-1, 3), down.reshape(-1, 3)]),
-        np.concatenate([rhs_up, rhs_down]),
-    )
+    lin = (g_st / gap[:, None]).T[:, :, None]  # (3, N+1, 1): linearised gap over gap_ref
+    scaled = diff / limit
+    stencil = beta * np.concatenate([scaled - lin, -scaled - lin], axis=2).transpose(0, 2, 1)  # (3, 2n, N+1)
+    rhs_up = base[:, None] - diff_o / limit
+    rhs_down = base[:, None] + diff_o / limit
+    return -1, stencil, 1, np.concatenate([rhs_up, rhs_down], axis=1).T[None]
 
 
-def _build(problem: PlanningProblem, jerk: JerkModel | None, beta: float) -> tuple[_Objective, _Rows, np.ndarray]:
-    """Objective, rows and the upper bounds x̄ (m,) of the problem in x = b/β."""
-    n = problem.n_segments
+def _build(problem: PlanningProblem, jerk: JerkModel | None, beta: float) -> tuple[_Objective, _Rows, np.ndarray, bool]:
+    """Objective, rows and the upper bounds x̄ (m,) of the problem in x = b/β, and whether
+    every row without interior coefficients holds (they are left out)."""
     ds = problem.ds
     cap = np.minimum(problem.velocity.b_max[1:-1] / beta, X_CAP)  # x̄
-    inner = np.arange(1, n)
-    one = np.zeros((n - 1, 3))
-    one[:, 0] = 1.0
-    starts = [inner, inner]
-    coefs = [one / cap[:, None], -one]  # x/x̄ ≤ 1 and −x ≤ 0
-    rhss = [np.ones(n - 1), np.zeros(n - 1)]
     midpoint = [problem.acceleration] + ([problem.torque] if problem.torque is not None else [])
-    blocks = [_two_sided(*_midpoint_stencil(rows, ds)) for rows in midpoint]
+    specs = [_two_sided([_midpoint_stencil(rows, ds) for rows in midpoint], beta)]
     if jerk is not None:
-        blocks.append(_jerk_stencil(jerk, ds))
-    for st, co, rh in blocks:  # stencils are per unit b: rescale to x = b/β
-        starts.append(st)
-        coefs.append(beta * co)
-        rhss.append(rh)
-    floor = np.zeros(sum(len(r) for r in rhss), bool)
-    floor[n - 1 : 2 * (n - 1)] = True  # the second block, −x ≤ 0
-    rows = _Rows.build(np.concatenate(starts), np.concatenate(coefs), np.concatenate(rhss), n, floor)
+        specs.append(_jerk_stencil(jerk, ds, beta))
+    rows, consistent = _Rows.build(problem.n_segments, cap, specs)
     du, u0 = _midpoint_stencil(problem.energy, ds, scale=problem.effort)
-    return _Objective(ds, float(problem.eta), beta, du, u0), rows, cap
-
-
-def _drop_empty(rows: _Rows, n: int) -> tuple[_Rows, bool]:
-    """Rows without interior coefficients removed; False if one of them is violated (0 ≤ c fails)."""
-    empty = ~np.any(rows.coef != 0, axis=1)
-    if not empty.any():
-        return rows, True
-    return rows.subset(~empty, n), bool(np.all(rows.rhs[empty] > 0))
+    obj = _Objective(
+        ds, float(problem.eta), beta, np.ascontiguousarray(du.transpose(2, 1, 0)), np.ascontiguousarray(u0.T)
+    )
+    return obj, rows, cap, consistent
 
 
 def _scaled_into(rows: _Rows, x: np.ndarray, shrink: float) -> np.ndarray | None:
@@ -293,13 +444,15 @@ def _scaled_into(rows: _Rows, x: np.ndarray, shrink: float) -> np.ndarray | None
 
     Needs every row with A x > 0 to have c > 0 (true when the rows hold strictly at x → 0).
     """
-    ax = rows.matrix @ x
+    ax = rows.ax(x)
     grow = ax > 0
-    if np.any(rows.rhs[~grow] < 0) or np.any(rows.rhs[grow] <= 0):
+    rhs = rows.rhs
+    if np.any((rhs < 0) & ~grow) or np.any((rhs <= 0) & grow):
         return None
-    theta = min(1.0 / shrink, float(np.min(rows.rhs[grow] / ax[grow])) if grow.any() else 1.0 / shrink)
+    room = np.divide(rhs, ax, out=np.full(len(rhs), np.inf), where=grow)
+    theta = min(1.0 / shrink, float(room.min()))
     out = shrink * theta * x
-    return out if np.all(rows.slack(out) > 0) and np.all(out > 0) else None
+    return out if rows.slack(out).min() > 0 and out.min() > 0 else None
 
 
 def _phase_one(rows: _Rows, x: np.ndarray) -> tuple[np.ndarray | None, int, float, float]:
@@ -327,14 +480,14 @@ def _phase_one(rows: _Rows, x: np.ndarray) -> tuple[np.ndarray | None, int, floa
         for _ in range(50):  # centring at this ρ
             s = rows.slack(x) + t
             w = 1 / s
-            gx, gt = rows.matrix.T @ w, rho - w.sum()
+            gx, gt = rows.rmatvec(w), rho - w.sum()
             hxx = rows.gram(w**2)
-            hxt = -(rows.matrix.T @ w**2)
+            hxt = -rows.rmatvec(w**2)
             try:
                 factor = _factor(hxx)
             except LinAlgError:
                 return None, steps, -np.inf, np.inf
-            y = cho_solve_banded((factor, True), np.stack([gx, hxt], axis=1))
+            y = _solve(factor, np.stack([gx, hxt], axis=1))
             schur = float((w**2).sum()) - _dot(hxt, y[:, 1])
             dt = -(gt - _dot(hxt, y[:, 0])) / schur
             dx = -y[:, 0] - y[:, 1] * dt
@@ -359,116 +512,161 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.multiply(a, b).sum())
 
 
-def _boundary_step(v: np.ndarray, dv: np.ndarray) -> float:
-    """Largest α ≤ 1 with v + α dv ≥ 0 (v > 0)."""
-    shrink = float(np.max(-dv / v))  # the boundary is at α = 1/shrink
+def _step_to(shrink: float) -> float:
+    """Largest α ≤ 1 with v + α dv ≥ 0 (v > 0), given ``shrink`` = max(−dv/v): the boundary is at 1/shrink."""
     return 1.0 if shrink <= 1.0 else 1.0 / shrink
 
 
-def _damped(v: np.ndarray, dv: np.ndarray) -> float:
-    """A full step if it keeps v > 0, else ``STEP_TO_BOUNDARY`` of the way to the boundary."""
-    step = _boundary_step(v, dv)
+def _damped(shrink: float) -> float:
+    """A full step if it keeps v > 0, else ``STEP_TO_BOUNDARY`` of the way to the boundary (shrink = max(−dv/v))."""
+    step = _step_to(shrink)
     return 1.0 if step >= 1.0 else STEP_TO_BOUNDARY * step
 
 
 def _factor(band: np.ndarray) -> np.ndarray:
-    """Cholesky factor of a banded SPD matrix (lower band), with a tiny ridge if it breaks down."""
+    """Cholesky factor of a banded SPD matrix (lower band), with a tiny ridge if it breaks down.
+
+    LAPACK's dpbtrf directly (:func:`scipy.linalg.cholesky_banded` without its wrapper cost).
+    """
+    if not np.isfinite(band).all():
+        raise ValueError("array must not contain infs or NaNs")  # as cholesky_banded
     ridge = 0.0
     for _ in range(6):
-        try:
-            work = band.copy()
+        work = np.array(band, order="F")  # the layout LAPACK factorises in place
+        if ridge:
             work[0] += ridge
-            return cholesky_banded(work, lower=True)
-        except LinAlgError:
-            ridge = max(ridge * 100, 1e-14 * float(np.max(np.abs(band[0]))))
+        factor, info = dpbtrf(work, lower=1, overwrite_ab=1)
+        if info == 0:
+            return factor
+        if info < 0:
+            raise ValueError(f"illegal value in argument {-info} of dpbtrf")
+        ridge = max(ridge * 100, 1e-14 * float(np.max(np.abs(band[0]))))
     raise LinAlgError("Newton matrix not positive definite")
+
+
+def _solve(factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """M⁻¹ rhs for the Cholesky factor (lower band) of M."""
+    out, info = dpbtrs(factor, rhs, lower=1)
+    if info != 0:
+        raise ValueError(f"illegal value in argument {-info} of dpbtrs")
+    return out
 
 
 def _interior_point(obj: _Objective, rows: _Rows, cap: np.ndarray, x: np.ndarray, warm: bool):
     """Primal–dual iterations from a strictly feasible x (m,); ``warm`` starts with a smaller gap.
 
     Returns (x (m,), status, Newton steps, note on the accuracy reached).
+
+    The steps are written with ``a = A dx`` (so ds = −a) and 1/s formed once per step,
+    to keep the number of passes over the K rows small.
     """
     k = len(rows.rhs)
-    a_mat, a_t = rows.matrix, rows.matrix.T.tocsr()
-    abs_t = abs(a_t)
     s = rows.slack(x)
-    f, g, hess = obj.derivatives(x)
+    log_s = float(np.log(s).sum())
+    pt = obj.at(x)
+    f = pt.f
+    g, hess = obj.derivatives(pt)
     # λ = μ₀/s (perfectly centred), μ₀ the larger of the least-squares fit to ∇f + Aᵀλ = 0
     # and a gap of MU_* × |f|: starting with a small μ far from the optimum makes steps short.
-    v = a_t @ (1 / s)
+    inv_s = 1 / s
+    v = rows.rmatvec(inv_s)
     mu0 = max(-_dot(g, v) / _dot(v, v), (MU_WARM if warm else MU_COLD) * abs(f) / k)
-    lam = mu0 / s
+    lam = mu0 * inv_s
+    gap = _dot(lam, s)
     steps = 0
     while True:
-        resid = g + a_t @ lam
-        gap = _dot(lam, s)
+        a_lam, abs_lam = rows.rmatvec_pair(lam)
+        resid = g + a_lam
         bound = gap + _dot(np.abs(resid), np.maximum(x, cap - x))  # f(x) − f* ≤ bound
-        rel_gap = bound / max(abs(f), 1e-12)
+        scale_f = max(abs(f), 1e-12)
+        rel_gap = bound / scale_f
         # The dual residual against the size of its terms: at large N it stalls at rounding
         # level while the bound's Σ|r|·range part still exceeds GAP_TOL.
-        rel_resid = float(np.max(np.abs(resid))) / (float(np.max(np.abs(g))) + float(np.max(abs_t @ lam)) + 1e-300)
-        rel_dual_gap = gap / max(abs(f), 1e-12)
-        note = f"bound on relative suboptimality {rel_gap:.1e}, duality gap {rel_dual_gap:.1e}, dual residual {rel_resid:.1e}"
+        rel_resid = float(np.max(np.abs(resid))) / (float(np.max(np.abs(g))) + float(np.max(abs_lam)) + 1e-300)
+        rel_dual_gap = gap / scale_f
         if rel_gap <= GAP_TOL or (rel_dual_gap <= GAP_TOL and rel_resid <= RESID_TOL):
-            return x, "optimal", steps, note
+            return x, "optimal", steps, _accuracy(rel_gap, rel_dual_gap, rel_resid)
         if steps >= MAX_ITER:
             break
         mu = gap / k
-        d = lam / s
+        inv_s = 1 / s
+        d = lam * inv_s
         band = rows.gram(d)
-        band[: hess.shape[0]] += hess
+        band[:2] += hess
         try:
-            factor = (_factor(band), True)
+            factor = _factor(band)
         except LinAlgError:
             break
-        # Predictor (σ = 0): (∇²f + AᵀDA) dx = −∇f, ds = −A dx, dλ = −λ − D ds.
-        dx_aff = cho_solve_banded(factor, -g)
-        ds_aff = -(a_mat @ dx_aff)
-        dl_aff = -lam - d * ds_aff
-        ap_aff, ad_aff = _boundary_step(s, ds_aff), _boundary_step(lam, dl_aff)
-        mu_aff = _dot(s + ap_aff * ds_aff, lam + ad_aff * dl_aff) / k
+        # Predictor (σ = 0): (∇²f + AᵀDA) dx = −∇f, ds = −A dx = −a, dλ = −λ − D ds = D a − λ.
+        a = rows.ax(_solve(factor, -g))
+        da = d * a
+        dl_aff = da - lam
+        rate = a * inv_s  # −ds/s; and −dλ/λ = 1 − rate
+        ap_aff = _step_to(float(rate.max()))
+        ad_aff = _step_to(1 - float(rate.min()))
+        # μ_aff = (s + αp ds)ᵀ(λ + αd dλ)/K, expanded with λs = gap, sᵀdλ = λᵀa − gap, dsᵀdλ = −aᵀD a + λᵀa.
+        lam_a, ada = _dot(lam, a), _dot(da, a)
+        mu_aff = max(0.0, (1 - ad_aff) * gap + (ad_aff - ap_aff * (1 - ad_aff)) * lam_a - ap_aff * ad_aff * ada) / k
         # Mehrotra's σ, but μ may not run ahead of the dual residual (off-centre iterates stall).
         lag = BALANCE * (bound - gap) / gap if rel_resid > RESID_TOL else 0.0
         sigma = min(1.0, max((mu_aff / mu) ** 3, lag))
         weight = sigma * mu
-        # Corrector: complementarity target σμ − ds_aff·dλ_aff.
-        target = weight - ds_aff * dl_aff
-        dx = cho_solve_banded(factor, -g - a_t @ (target / s))
-        ds = -(a_mat @ dx)
+        # Corrector: complementarity target σμ − ds_aff·dλ_aff, over s.
+        target_s = a * dl_aff
+        target_s += weight
+        target_s *= inv_s
+        dx = _solve(factor, -g - rows.rmatvec(target_s))
+        a = rows.ax(dx)
         # Primal step: Armijo on the barrier merit f − σμ Σ log s (f is far from quadratic).
-        slope = _dot(g, dx) - weight * _dot(1 / s, ds)
+        rate = a * inv_s  # −ds/s
+        slope = _dot(g, dx) + weight * float(rate.sum())
         if slope >= 0:  # the corrector spoilt descent: take the pure centred direction
-            target = np.full(k, weight)
-            dx = cho_solve_banded(factor, -g - weight * (a_t @ (1 / s)))
-            ds = -(a_mat @ dx)
-            slope = _dot(g, dx) - weight * _dot(1 / s, ds)
-        dl = target / s - lam - d * ds
+            target_s = weight * inv_s
+            dx = _solve(factor, -g - rows.rmatvec(target_s))
+            a = rows.ax(dx)
+            rate = a * inv_s
+            slope = _dot(g, dx) + weight * float(rate.sum())
+        dl = d * a
+        dl += target_s
+        dl -= lam
         steps += 1
-        alpha = _damped(s, ds)
-        merit = f - weight * float(np.log(s).sum())
+        alpha = _damped(float(rate.max()))
+        merit = f - weight * log_s
         while alpha > 1e-10:
             x_new = x + alpha * dx
             s_new = rows.slack(x_new)  # recomputed: s + α ds can round to a false positive
-            if np.all(s_new > 0):
-                f_new = obj.value(x_new)
-                merit_new = f_new - weight * float(np.log(s_new).sum())
+            if s_new.min() > 0:  # the floor rows are x itself: x_new > 0 too
+                pt_new = obj.at(x_new)
+                log_new = float(np.log(s_new).sum())
+                merit_new = pt_new.f - weight * log_new
                 # Accept a decrease, or a change within the rounding of the merit.
                 if merit_new <= merit + ARMIJO * alpha * slope or abs(merit_new - merit) <= 1e-14 * abs(merit):
                     break
             alpha /= 2
         else:
             break
-        a_d = _damped(lam, dl)
-        x, s = x_new, s_new
-        lam = lam + a_d * dl
+        a_d = _damped(-float((dl / lam).min()))
+        x, s, log_s, pt, f = x_new, s_new, log_new, pt_new, pt_new.f
+        dl *= a_d
+        lam += dl
         # Keep every λ·s within a wide band around their mean (guards D = λ/s).
-        mean = _dot(lam, s) / k
-        lam = np.clip(lam, mean / (1e10 * s), 1e10 * mean / s)
-        f, g, hess = obj.derivatives(x)
+        prod = lam * s
+        gap = float(prod.sum())
+        mean = gap / k
+        if prod.min() < mean / 1e10 or prod.max() > 1e10 * mean:
+            mean_s = mean / s
+            np.clip(lam, mean_s / 1e10, 1e10 * mean_s, out=lam)
+            gap = _dot(lam, s)
+        g, hess = obj.derivatives(pt)
     # Stalled (line search, factorisation) or out of iterations: keep a nearly optimal x.
     close = rel_gap <= INACCURATE_TOL or (rel_dual_gap <= INACCURATE_TOL and rel_resid <= 1e3 * RESID_TOL)
-    return x, "inaccurate" if close else "failed", steps, note
+    return x, "inaccurate" if close else "failed", steps, _accuracy(rel_gap, rel_dual_gap, rel_resid)
+
+
+def _accuracy(rel_gap: float, rel_dual_gap: float, rel_resid: float) -> str:
+    return (
+        f"bound on relative suboptimality {rel_gap:.1e}, duality gap {rel_dual_gap:.1e}, dual residual {rel_resid:.1e}"
+    )
 
 
 def _cold_profiles(problem: PlanningProblem, cap: np.ndarray) -> list[np.ndarray]:
@@ -509,8 +707,7 @@ def solve(
     beta = float(b_scale or (np.median(finite) if len(finite) else 1.0))
     if warm_start is not None and np.shape(warm_start) != (n + 1,):
         raise ValueError(f"warm_start: expected shape ({n + 1},), got {np.shape(warm_start)}")
-    obj, rows, cap = _build(problem, jerk, beta)
-    rows, consistent = _drop_empty(rows, n)
+    obj, rows, cap, consistent = _build(problem, jerk, beta)
     if not consistent:
         return SolveResult(None, "infeasible", 0, time.perf_counter() - start, "a row without unknowns is violated")
     x0, rows, steps, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
