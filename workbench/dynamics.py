@@ -20,6 +20,13 @@ from workbench.robot import Link, RobotModel
 Gravity = Literal["included", "compensated"]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (K, 3) arrays (or with a (3,) vector), without np.cross's overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 class InverseDynamics(Protocol):
     def inverse_dynamics(
         self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], qdd: npt.NDArray[np.float64]
@@ -77,19 +84,19 @@ class ArmDynamics:
             rot = link.origin_rotation @ axis_rotation(link.axis, q[:, i])  # parent ← child
             rt = np.swapaxes(rot, 1, 2)
             p = link.origin_translation
-            acc = np.einsum("kij,kj->ki", rt, acc + np.cross(alpha, p) + np.cross(omega, np.cross(omega, p)))
+            acc = np.einsum("kij,kj->ki", rt, acc + _cross(alpha, p) + _cross(omega, _cross(omega, p)))
             w_parent = np.einsum("kij,kj->ki", rt, omega)
             omega = w_parent + qd[:, i, None] * link.axis
             alpha = (
                 np.einsum("kij,kj->ki", rt, alpha)
                 + qdd[:, i, None] * link.axis
-                + np.cross(w_parent, qd[:, i, None] * link.axis)
+                + _cross(w_parent, qd[:, i, None] * link.axis)
             )
-            a_com = acc + np.cross(alpha, link.com) + np.cross(omega, np.cross(omega, link.com))
+            a_com = acc + _cross(alpha, link.com) + _cross(omega, _cross(omega, link.com))
             i_w = omega @ link.inertia.T
             rots.append(rot)
             forces.append(link.mass * a_com)
-            moments.append(alpha @ link.inertia.T + np.cross(omega, i_w))
+            moments.append(alpha @ link.inertia.T + _cross(omega, i_w))
         tau = np.zeros((k, len(links)))
         f_child = np.zeros((k, 3))
         n_child = np.zeros((k, 3))
@@ -98,11 +105,11 @@ class ArmDynamics:
             if i + 1 < len(links):
                 r_next, p_next = rots[i + 1], links[i + 1].origin_translation
                 f_next = np.einsum("kij,kj->ki", r_next, f_child)
-                n_next = np.einsum("kij,kj->ki", r_next, n_child) + np.cross(p_next, f_next)
+                n_next = np.einsum("kij,kj->ki", r_next, n_child) + _cross(p_next, f_next)
             else:
                 f_next = n_next = np.zeros((k, 3))
             f_child = forces[i] + f_next
-            n_child = moments[i] + n_next + np.cross(link.com, forces[i])
+            n_child = moments[i] + n_next + _cross(link.com, forces[i])
             tau[:, i] = n_child @ link.axis
         return tau
 

@@ -10,10 +10,12 @@ a cubic spline ``q(s)`` interpolates, with q', q'', q''' from the spline.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import CubicSpline
+from scipy.spatial import cKDTree
 
 from workbench.kinematics import PlanarArm, inverse_kinematics
 from workbench.robot import RobotModel
@@ -57,6 +59,21 @@ class CartesianPath:
         """Task coordinates (K, 3) at path parameters s (K,)."""
         u = np.interp(s, self.s_dense, self.u_of_s)
         return self.spline(u)
+
+    @cached_property
+    def _dense(self) -> tuple[np.ndarray, cKDTree]:
+        pose = self(np.linspace(0.0, 1.0, 20001))
+        return pose, cKDTree(pose[:, :2])
+
+    def nearest(self, xz: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (K,) from points (K, 2) to the curve and the curve's pose (K, 3) there.
+
+        Against 20001 points of the curve (spacing well under a millimetre for
+        paths of a few metres); the search tree is built once per curve.
+        """
+        pose, tree = self._dense
+        dist, idx = tree.query(xz)
+        return dist, pose[idx]
 
     def segment_of(self, s: float) -> int:
         """Index k of the waypoint segment k → k+1 that contains s."""

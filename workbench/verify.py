@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy.spatial import cKDTree
 
 from workbench.dynamics import ArmDynamics, Gravity
 from workbench.kinematics import tip_pose
@@ -148,11 +147,10 @@ def verify(
             violations.append(Violation(kind, robot.joint_names[j], float(ratios[kind][j]), float(t[k])))
     path_err = pitch_err = 0.0
     if curve is not None:
-        dense = curve(np.linspace(0, 1, 20001))
         pose = tip_pose(robot, q)
-        dist, idx = cKDTree(dense[:, :2]).query(pose[:, :2])
+        dist, nearest = curve.nearest(pose[:, :2])
         path_err = float(dist.max())
-        pitch_err = float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - dense[idx, 2])))).max())
+        pitch_err = float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - nearest[:, 2])))).max())
     # From rest with |q̈| ≤ A, the central difference at the first sample is ≤ A h/4.
     rest = float((np.maximum(np.abs(qd[0]), np.abs(qd[-1])) / (limits.acceleration * h / 2)).max())
     return Verification(ratios, peaks, path_err, pitch_err, rest, qddd / limits.jerk, violations)
