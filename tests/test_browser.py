@@ -31,22 +31,11 @@ from viser import transforms as tf
 from workbench.app.server import start_workbench
 from workbench.config import load_scenario
 from workbench.export import FORMAT
+from workbench.snapshot import LAUNCH_ARGS
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "artifacts"
 DOCS_SHOT = ROOT / "docs" / "workbench.png"
-LAUNCH_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-default-apps",
-    "--disable-extensions",
-    "--disable-sync",
-    "--no-first-run",
-    "--mute-audio",
-]
 VIEWPORT = {"width": 1366, "height": 820}
 WAIT_S = 90.0
 DURATION = re.compile(r"Duration: (\d+\.\d+) s")
@@ -68,7 +57,7 @@ def page(app):
     server, _ = app
     ARTIFACTS.mkdir(exist_ok=True)
     with playwright_sync.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=list(LAUNCH_ARGS))
         context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
         page = context.new_page()
         page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
@@ -86,15 +75,12 @@ def client_of(server):
 
 
 def close_notices(page) -> None:
-    """Close the notifications (the "software WebGL" notice and ours) so they do not cover things."""
-    buttons = page.locator("button.mantine-Notification-closeButton")
-    for _ in range(10):
-        if buttons.count() == 0:
-            return
-        try:
-            buttons.first.click(timeout=2000)
-        except playwright_sync.TimeoutError:
-            return  # closing as we clicked
+    """Close the notifications (the "software WebGL" notice and ours) so they do not cover things.
+
+    Clicked from a page script: while the software-rendering notice is up, SwiftShader draws about
+    one frame a second and Playwright's own clicks time out (see workbench/snapshot.py).
+    """
+    page.evaluate("document.querySelectorAll('button.mantine-Notification-closeButton').forEach((b) => b.click())")
 
 
 def shot(page, name: str) -> None:

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from workbench.snapshot import LAUNCH_ARGS
+
 ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
 
 
@@ -26,8 +28,7 @@ def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
     with sync_playwright() as p:
         browser = p.chromium.launch(
             executable_path=shutil.which("chromium"), headless=True,
-            args=["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
-                  "--disable-component-update", "--no-first-run"],
+            args=list(LAUNCH_ARGS),
         )
         try:
             page = browser.new_page(viewport={"width": 900, "height": 600})

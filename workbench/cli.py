@@ -1,4 +1,4 @@
-"""Command line: ``workbench serve`` (the default), ``workbench plan`` and ``workbench sweep``.
+"""Command line: ``workbench serve`` (the default), ``plan``, ``sweep``, ``export-replay`` and ``snapshot``.
 
 Exit codes of ``plan``: 0 verified plan; 2 bad input or an infeasible task (the
 message names the waypoint, joint or limit); 1 anything else (solver failure,
@@ -78,6 +78,36 @@ def run_export_replay(args: argparse.Namespace) -> int:
         return outcome.status.exit_code
     write_replay(outcome, robot, args.out, fps=args.fps)
     print(f"wrote {args.out} ({outcome.time_s:.2f} s of motion); open it in any browser")
+    return 0
+
+
+def _snapshot_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("snapshot", help="plan, open the workbench in headless Chromium and write a PNG of the page")
+    _plan_options(p)
+    p.add_argument("--time", type=float, help="playback time to pause at, s (default: 40 %% of the duration)")
+    p.add_argument("--out", type=Path, default=Path("snapshot.png"), help="output PNG (default ./snapshot.png)")
+    p.add_argument("--size", default="1600x900", help="browser viewport WIDTHxHEIGHT in pixels (default 1600x900)")
+    p.add_argument("--tab", default="Plan", help="right-hand tab to show: Plan (default), Trade-off or Jerk")
+
+
+def run_snapshot(args: argparse.Namespace) -> int:
+    from workbench.snapshot import SnapshotError, parse_size, snapshot
+
+    try:
+        request = build_request(args)
+        size = parse_size(args.size)
+    except RequestError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        shot = snapshot(request, args.out, time_s=args.time, size=size, backend=args.backend, tab=args.tab)
+    except SnapshotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    print(
+        f"wrote {shot.path} ({shot.size[0]}x{shot.size[1]}, t = {shot.time_s:.2f} s of {shot.duration_s:.2f} s, "
+        f"{shot.elapsed_s:.1f} s)"
+    )
     return 0
 
 
@@ -211,11 +241,13 @@ def main(argv: list[str] | None = None) -> int:
     _plan_parser(sub)
     _sweep_parser(sub)
     _replay_parser(sub)
+    _snapshot_parser(sub)
     args = parser.parse_args(argv)
     if args.command is None:
         args = parser.parse_args(["serve", *(argv or [])])
     np.set_printoptions(precision=4, suppress=True)
-    commands = {"plan": run_plan, "sweep": run_sweep, "export-replay": run_export_replay, "serve": run_serve}
+    commands = {"plan": run_plan, "sweep": run_sweep, "export-replay": run_export_replay, "serve": run_serve,
+                "snapshot": run_snapshot}
     return commands[args.command](args)
 
 

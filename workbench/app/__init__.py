@@ -8,8 +8,11 @@ Data flow, one module per job:
 - :mod:`~workbench.app.readout`: the markdown of the readout and status line (strings only);
 - :mod:`~workbench.app.scene`, :mod:`~workbench.app.plots`, :mod:`~workbench.app.panels`: viser handles;
 - :mod:`~workbench.app.playback`: the playback clock;
+- :mod:`~workbench.app.analysis`: the η₁ trade-off front and the jerk comparison, computed in the background;
+- :mod:`~workbench.app.analysis_tabs`: the Trade-off and Jerk tabs that draw them;
 - :mod:`~workbench.app.workbench`: ties them together; its methods are what the GUI callbacks call;
-- :mod:`~workbench.app.server`: ``serve(request, host, port)``.
+- :mod:`~workbench.app.server`: ``serve(request, host, port)`` and ``start_workbench`` (in-process, for tests
+  and :mod:`workbench.snapshot`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The controls: task settings, waypoints, joint limits, playback, reference and files.
+"""The controls: task settings, waypoints, joint limits, playback, reference and files; the right panel's tabs.
 
 :func:`build_panels` creates the viser GUI handles and wires each one to one
 method of the controller (:class:`~workbench.app.workbench.Workbench`); the
@@ -16,6 +16,7 @@ from typing import Any
 
 import viser
 
+from workbench.app.analysis_tabs import JerkTab, TradeoffTab
 from workbench.app.playback import SPEEDS
 from workbench.config import GRAVITY_SETTINGS, PlanRequest
 from workbench.robot import JOINT_NAMES
@@ -53,6 +54,8 @@ class Panels:
     loop: viser.GuiCheckboxHandle
     readout: viser.GuiMarkdownHandle
     buttons: dict[str, Any]
+    tradeoff: TradeoffTab
+    jerk_tab: JerkTab
 
     def sync(self, request: PlanRequest, selected: int, limits: dict[str, dict[str, float]], backend: str) -> None:
         """Show ``request`` (with the effective ``limits`` and the planner ``backend``) in the widgets."""
@@ -77,6 +80,7 @@ class Panels:
         for kind, per_joint in self.limits.items():
             for joint, handle in per_joint.items():
                 handle.value = float(limits[kind][joint])
+        self.tradeoff.set_gravity(request.gravity)
 
     def set_playback(self, playing: bool, duration: float) -> None:
         self.play.label = "Pause" if playing else "Play"
@@ -107,7 +111,12 @@ def build_panels(
 
     with gui.add_folder("Task"):
         payload = gui.add_slider(
-            "Payload (kg)", 0.0, PAYLOAD_MAX_KG, 1.0, float(request.payload_kg), hint="Point mass in the bucket"
+            "Payload (kg)",
+            0.0,
+            max(PAYLOAD_MAX_KG, float(request.payload_kg)),  # a scenario may ask for more (and be refused)
+            1.0,
+            float(request.payload_kg),
+            hint="Point mass in the bucket",
         )
         eta = gui.add_slider(
             "η₁", 0.0, 1.0, 0.05, float(request.eta), hint="Time/energy weight: 1 = fastest, 0 = least energy"
@@ -172,6 +181,11 @@ def build_panels(
         clear_ref = gui.add_button("Clear reference", icon=viser.Icon.PINNED_OFF, visible=False)
         dl_json = gui.add_button("Download trajectory (JSON)", icon=viser.Icon.DOWNLOAD)
         dl_csv = gui.add_button("Download trajectory (CSV)", icon=viser.Icon.DOWNLOAD)
+        dl_replay = gui.add_button(
+            "Download replay (HTML)",
+            icon=viser.Icon.MOVIE,
+            hint="The animation of the plan on screen as one HTML file that plays in any browser",
+        )
         save = gui.add_button("Save scenario", icon=viser.Icon.DEVICE_FLOPPY)
         load = gui.add_upload_button("Load scenario", icon=viser.Icon.UPLOAD, mime_type="application/json")
 
@@ -179,6 +193,10 @@ def build_panels(
     with plot_panel.add_tab("Plan", viser.Icon.CHART_LINE):
         readout = gui.add_markdown("No plan yet.")
         controller.build_plots(gui)
+    with plot_panel.add_tab("Trade-off", viser.Icon.CHART_DOTS):
+        tradeoff = TradeoffTab(gui, lambda eta, cl: controller.choose_eta(eta, cl), request.gravity)
+    with plot_panel.add_tab("Jerk", viser.Icon.WAVE_SINE):
+        jerk_tab = JerkTab(gui, tuple(_joint_label(j) for j in JOINT_NAMES))
     plot_panel.dock_right()
     plot_panel.set_width(430)
     gui.main_panel.dock_left()
@@ -214,6 +232,7 @@ def build_panels(
     button(clear_ref, lambda cl: c.clear_reference())
     button(dl_json, lambda cl: c.download("json", cl))
     button(dl_csv, lambda cl: c.download("csv", cl))
+    button(dl_replay, lambda cl: c.download("replay", cl))
     button(save, lambda cl: c.download("scenario", cl))
     load.on_upload(
         lambda event: c.load_scenario_file(event.target.value.name, event.target.value.content, event.client)
@@ -247,7 +266,10 @@ def build_panels(
             "clear_reference": clear_ref,
             "json": dl_json,
             "csv": dl_csv,
+            "replay": dl_replay,
             "save": save,
             "load": load,
         },
+        tradeoff=tradeoff,
+        jerk_tab=jerk_tab,
     )

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import viser
 
+from workbench.app.analysis import Analyst, Front, JerkComparison
 from workbench.app.panels import Panels, build_panels
 from workbench.app.playback import Clock, Player
 from workbench.app.plots import JOINT_COLORS, Plots
@@ -51,6 +52,9 @@ from workbench.robot import DEFAULT_URDF, RobotModel, load_robot
 CURSOR_PERIOD_S = 0.25
 """How often the plots' time cursor follows playback (each move resends the plot data)."""
 
+DRAG_STALE_S = 2.0
+"""A drag with no event for this long no longer holds the background analyses back."""
+
 OPTION_LABELS = {
     "payload_kg": "payload {} kg",
     "eta": "η₁ = {}",
@@ -73,6 +77,8 @@ class Workbench:
         coarse_grid: grid of the preview plans while a waypoint is dragged.
         plan_fn: the planner ``(request, backend) -> PlanOutcome`` (tests may wrap it).
         fps: playback frame rate.
+        analysis: compute the trade-off front and the jerk comparison after each full plan
+            (in the background, with their own planner calls; ``analysis_fn``, default the real planner).
     """
 
     def __init__(
@@ -85,6 +91,8 @@ class Workbench:
         coarse_grid: int = COARSE_GRID,
         plan_fn: Callable[[PlanRequest, str], PlanOutcome] | None = None,
         fps: float = 30.0,
+        analysis: bool = True,
+        analysis_fn: Callable[[PlanRequest, str], PlanOutcome] | None = None,
     ):
         self.server = server
         self.robot = robot if robot is not None else load_robot(urdf_path)
@@ -99,6 +107,7 @@ class Workbench:
         self.published = 0
         self._published = threading.Condition()
         self._dragging: int | None = None
+        self._last_drag_s = 0.0  # time.monotonic() of the last drag event
         self._busy_text: str | None = None
         self._notes: dict[int, viser.NotificationHandle] = {}
         self._last_cursor = 0.0
@@ -123,6 +132,15 @@ class Workbench:
         self.clock = Clock()
         self.player = Player(self.clock, self._frame, fps)
         self.replanner = Replanner(self._plan_fn, self._on_result, self._on_busy)
+        self.analyst: Analyst | None = None
+        if analysis:
+            self.analyst = Analyst(
+                analysis_fn or (lambda req, be: plan(req, self.robot, backend=be)),
+                self._on_front,
+                self._on_jerk,
+                busy=self._user_busy,
+                coarse_grid=coarse_grid,
+            )
         server.on_client_connect(self._greet)
         server.on_client_disconnect(lambda client: self._notes.pop(client.client_id, None))
         self._sync()
@@ -141,10 +159,26 @@ class Workbench:
     def close(self) -> None:
         self.player.stop()
         self.replanner.close()
+        if self.analyst is not None:
+            self.analyst.close()
 
     def wait_idle(self, timeout: float | None = None) -> bool:
         """Block until no plan is pending or running (tests, benchmarks)."""
         return self.replanner.wait_idle(timeout)
+
+    def wait_analysis(self, timeout: float | None = None) -> bool:
+        """Block until the trade-off front and the jerk comparison of the newest full plan are done."""
+        return self.analyst is None or self.analyst.wait_idle(timeout)
+
+    @property
+    def front(self) -> Front | None:
+        """The trade-off front on screen (None before the first full plan)."""
+        return self.panels.tradeoff.front
+
+    @property
+    def jerk_comparison(self) -> JerkComparison | None:
+        """The jerk-limited / jerk-free comparison on screen."""
+        return self.panels.jerk_tab.comparison
 
     def wait_published(self, count: int, timeout: float | None = None) -> bool:
         """Block until at least ``count`` results have been published in total."""
@@ -178,12 +212,17 @@ class Workbench:
         change = Change("waypoint", k, f"moving waypoint {k + 1} to x={x:.3f} m, z={z:.3f} m")
         with self.state.lock:
             self._dragging = None if phase == "end" else k
+            self._last_drag_s = time.monotonic()
             if phase == "start":
                 self.select_waypoint(k, client)
             elif phase == "end":
                 self._commit(lambda r: move_waypoint(r, k, x, z), change, client, force=True)
             else:
                 self._commit(lambda r: move_waypoint(r, k, x, z), change, client, preview=True)
+
+    def choose_eta(self, eta: float, client: viser.ClientHandle | None = None) -> None:
+        """A point of the trade-off front was chosen: plan with its η₁."""
+        self.set_option("eta", float(eta), client)
 
     def select_waypoint(self, k: int, client: viser.ClientHandle | None = None) -> None:
         with self.state.lock:
@@ -325,7 +364,7 @@ class Workbench:
             self.panels.buttons["clear_reference"].visible = False
 
     def export_file(self, kind: str) -> tuple[str, bytes]:
-        """``(filename, content)`` of the trajectory on screen (``json``, ``csv``) or the scenario (``scenario``)."""
+        """``(filename, content)`` of the plan on screen (``json``, ``csv``, ``replay`` HTML) or the scenario."""
         if kind == "scenario":
             with self.state.lock:
                 return "scenario.json", scenario_json(self.state.request).encode()
@@ -336,6 +375,10 @@ class Workbench:
             return "trajectory.json", trajectory_json(view.outcome, self.robot.joint_names).encode()
         if kind == "csv":
             return "trajectory.csv", trajectory_csv(view.outcome, self.robot.joint_names).encode()
+        if kind == "replay":
+            from workbench.replay import replay_html
+
+            return "replay.html", replay_html(view.outcome, self.robot).encode()
         raise ValueError(f"unknown export {kind!r}")
 
     def download(self, kind: str, client: viser.ClientHandle | None) -> None:
@@ -420,6 +463,8 @@ class Workbench:
                 self.panels.set_playback(self.clock.playing, view.duration)
                 self._clear_notes()
                 self._sync()
+            if self.analyst is not None and not view.preview:
+                self.analyst.submit(outcome, job.backend)
         else:
             fault = locate_fault(outcome, job.change)
             with self.state.lock:
@@ -445,6 +490,19 @@ class Workbench:
         if self.plots is not None:
             self.plots.show(view, self.reference, self.clock.t)
         self.panels.readout.content = readout_markdown(view, self.joint_labels, self.reference)
+
+    def _user_busy(self) -> bool:
+        """The analyses wait: a plan is under way, or a waypoint is being dragged (a lost "end" counts for 2 s)."""
+        dragging = self._dragging is not None and time.monotonic() - self._last_drag_s < DRAG_STALE_S
+        return self.replanner.busy or dragging
+
+    def _on_front(self, front: Front) -> None:
+        """A new or grown trade-off front (analyst thread)."""
+        view = self.view
+        self.panels.tradeoff.show(front, view.outcome.request.grid if view is not None else None)
+
+    def _on_jerk(self, comparison: JerkComparison | None, pending: bool) -> None:
+        self.panels.jerk_tab.show(comparison, pending)
 
     def _show_status(self) -> None:
         self.panels.status.content = status_markdown(self._busy_text, self.fault, self.view is not None)

@@ -1,0 +1,314 @@
+"""Headless snapshots of the browser workbench: ``snapshot(request, out)`` writes a PNG of the page.
+
+The workbench runs in-process on 127.0.0.1 (a free port); once the full plan and
+its background analyses are done, playback is paused at the requested time,
+headless Chromium (Debian's ``chromium`` through Playwright) opens the page at a
+fixed size with ``?fixedDpr=1``, the "Software WebGL rendering detected" notice
+is closed, and the picture is taken when the 3D canvas and the four plots are
+drawn and two consecutive screenshots agree. The camera is set explicitly
+(:data:`CAMERA`), so the same request and time give the same picture up to the
+solver-time figure in the readout and rasterisation noise.
+
+``workbench snapshot`` (:mod:`workbench.cli`) is a thin wrapper; tests call
+:func:`snapshot` directly.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import re
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from workbench.config import PlanRequest, RequestError
+
+DEFAULT_SIZE = (1600, 900)
+MIN_SIZE = (320, 240)
+MAX_SIZE = (7680, 4320)
+DEFAULT_FRACTION = 0.4
+"""Default snapshot time, as a fraction of the plan's duration (mid-motion)."""
+CAMERA = {"position": (0.8, -4.4, 1.0), "look_at": (0.8, 0.0, 0.55), "up": (0.0, 0.0, 1.0), "fov_deg": 75.0}
+"""The initial camera of every snapshot (base frame, m): looking along +y at the arm's plane."""
+LAUNCH_ARGS = (
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--disable-sync",
+    "--no-first-run",
+    "--mute-audio",
+    "--hide-scrollbars",
+    "--font-render-hinting=none",
+)
+TABS = ("Plan", "Trade-off", "Jerk")
+NOTICE_WAIT_S = 5.0
+"""How long after the readout shows to wait for the "Software WebGL rendering detected" notice."""
+SIZE = re.compile(r"^\s*(\d+)\s*[xX×]\s*(\d+)\s*$")
+
+CLOSE_NOTICES_JS = """() => {
+    const close = () => document.querySelectorAll('button.mantine-Notification-closeButton').forEach((b) => {
+        if (b.closest('.mantine-Notification-root')?.textContent.includes('Software WebGL')) window.__softwareNotice = true;
+        b.click();
+    });
+    close();
+    if (!window.__snapshotObserver) {
+        window.__snapshotObserver = new MutationObserver(close);
+        window.__snapshotObserver.observe(document, {subtree: true, childList: true});
+    }
+}"""
+"""Close every notification now and as soon as one appears. The "Software WebGL rendering detected"
+notice comes a moment after connecting; while it is shown, SwiftShader draws about one frame a
+second (measured: 1 fps with it, 50 fps without), so Playwright clicks on it time out."""
+
+CHARTS_JS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(({chart}) => ({
+    title: chart.root.querySelector('.u-title')?.textContent,
+    points: chart.data[0].length,
+    xmax: chart.scales.x.max, ymax: chart.scales.y.max,
+    cursor: chart.data[chart.data.length - 1].some((v) => v !== null && Number.isFinite(v)),
+    width: chart.width, height: chart.height,
+}))"""
+
+
+class SnapshotError(Exception):
+    """A snapshot could not be taken; ``exit_code`` is what ``workbench snapshot`` returns.
+
+    2: bad input (size, time, scenario) or a plan the planner refuses (infeasible, unreachable);
+    1: anything else (no browser, the page never drew, solver failure).
+    """
+
+    def __init__(self, message: str, exit_code: int = 1):
+        super().__init__(message)
+        self.exit_code = exit_code
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What :func:`snapshot` wrote.
+
+    Attributes:
+        path: the PNG file.
+        size: (width, height) in pixels.
+        time_s: the playback time shown (s).
+        duration_s: the plan's duration (s).
+        elapsed_s: wall time of the whole snapshot (s).
+    """
+
+    path: Path
+    size: tuple[int, int]
+    time_s: float
+    duration_s: float
+    elapsed_s: float
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WxH"`` → (W, H) in pixels; :class:`RequestError` if malformed or out of range."""
+    m = SIZE.match(text or "")
+    if not m:
+        raise RequestError(f"--size: expected WIDTHxHEIGHT in pixels (e.g. 1600x900), got {text!r}")
+    w, h = int(m.group(1)), int(m.group(2))
+    if not (MIN_SIZE[0] <= w <= MAX_SIZE[0] and MIN_SIZE[1] <= h <= MAX_SIZE[1]):
+        raise RequestError(
+            f"--size: {w}x{h} is out of range ({MIN_SIZE[0]}x{MIN_SIZE[1]} to {MAX_SIZE[0]}x{MAX_SIZE[1]})"
+        )
+    return w, h
+
+
+def find_chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def snapshot(
+    request: PlanRequest,
+    out: str | Path,
+    time_s: float | None = None,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    backend: str | None = None,
+    tab: str = "Plan",
+    timeout: float = 120.0,
+    chromium: str | None = None,
+) -> Snapshot:
+    """Plan ``request`` in a headless workbench and write a PNG of the page to ``out``.
+
+    Args:
+        request: the scenario (planned at its own grid; a coarse plan comes first, as in the app).
+        out: the PNG to write (its folder must exist).
+        time_s: playback time to pause at (s), clipped to the plan; None: 40 % of the duration.
+        size: browser viewport (width, height) in pixels; the PNG has this size.
+        backend: planner back end (None: the planner's default).
+        tab: the right panel's tab to show (``Plan``, ``Trade-off`` or ``Jerk``).
+        timeout: seconds allowed for each wait (plan, analyses, page).
+        chromium: the browser executable (default: ``chromium`` on PATH).
+
+    Raises:
+        SnapshotError: with ``exit_code`` 2 for bad input or a refused plan, 1 otherwise.
+    """
+    began = time.perf_counter()
+    out = Path(out)
+    try:
+        request = request.validate()
+    except RequestError as exc:
+        raise SnapshotError(str(exc), 2) from None
+    if time_s is not None and not (math.isfinite(time_s) and time_s >= 0):
+        raise SnapshotError(f"--time: must be a number ≥ 0 (s), got {time_s}", 2)
+    if tab not in TABS:
+        raise SnapshotError(f"--tab: expected one of {TABS}, got {tab!r}", 2)
+    if not out.parent.is_dir():
+        raise SnapshotError(f"cannot write {out}: no such directory {out.parent}", 2)
+
+    from workbench.app.server import start_workbench
+
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # no viser banner: nobody visits this server by hand
+            server, workbench = start_workbench(request, "127.0.0.1", 0, backend)
+    except OSError as exc:
+        raise SnapshotError(f"cannot start the workbench on 127.0.0.1: {exc}", 1) from None
+    try:
+        _set_camera(server)
+        _wait_for_plan(workbench, timeout)
+        duration = workbench.view.duration
+        if not workbench.wait_analysis(timeout):
+            raise SnapshotError("the trade-off and jerk analyses did not finish in time", 1)
+        t = duration * DEFAULT_FRACTION if time_s is None else min(float(time_s), duration)
+        workbench.seek(t)
+        _wait(lambda: abs(workbench.panels.time.value - round(t, 2)) < 1e-9, timeout, "the paused frame")
+        chromium = chromium or find_chromium()
+        if chromium is None:
+            raise SnapshotError("no chromium on PATH (install Debian's chromium)", 1)
+        _browser_shot(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1", out, size, tab, chromium, timeout, server)
+    finally:
+        workbench.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+    return Snapshot(out, size, t, duration, time.perf_counter() - began)
+
+
+def _set_camera(server) -> None:
+    """The fixed initial camera (before any browser connects)."""
+    cam = server.initial_camera
+    cam.position = CAMERA["position"]
+    cam.look_at = CAMERA["look_at"]
+    cam.up = CAMERA["up"]
+    cam.fov = math.radians(CAMERA["fov_deg"])
+
+
+def _wait(predicate, timeout: float, what: str, period: float = 0.05) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise SnapshotError(f"timed out waiting for {what}", 1)
+        time.sleep(period)
+
+
+def _wait_for_plan(workbench, timeout: float):
+    """Block until the full plan is on screen; a failed plan is a :class:`SnapshotError`."""
+    if not workbench.wait_idle(timeout):
+        raise SnapshotError(f"the plan did not finish within {timeout:g} s", 1)
+    fault = workbench.fault
+    if fault is not None:
+        from workbench.planner.pipeline import PlanStatus
+
+        code = PlanStatus(fault.status).exit_code
+        raise SnapshotError(f"{fault.status}: {fault.message}", code)
+    view = workbench.view
+    if view is None or view.preview:
+        raise SnapshotError("no full plan on screen", 1)
+    return view
+
+
+def _browser_shot(url: str, out: Path, size: tuple[int, int], tab: str, chromium: str, timeout: float, server) -> None:
+    """Open ``url`` in headless Chromium and write the settled page to ``out``."""
+    try:
+        from playwright.sync_api import Error as PlaywrightError
+        from playwright.sync_api import sync_playwright
+    except ImportError as exc:
+        raise SnapshotError(f"Playwright is not installed ({exc}); pip install playwright", 1) from None
+    ms = timeout * 1000
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, headless=True, args=list(LAUNCH_ARGS))
+            try:
+                context = browser.new_context(
+                    viewport={"width": size[0], "height": size[1]}, device_scale_factor=1, reduced_motion="reduce"
+                )
+                page = context.new_page()
+                page.add_init_script(f"({CLOSE_NOTICES_JS})()")
+                page.goto(url)
+                _wait(lambda: len(server.get_clients()) > 0, timeout, "the page to connect")
+                page.get_by_text("Connecting").wait_for(state="hidden", timeout=ms)
+                page.get_by_text(re.compile(r"Duration: \d")).first.wait_for(timeout=ms)
+                with contextlib.suppress(SnapshotError):  # hardware WebGL shows no notice
+                    _wait(lambda: page.evaluate("() => !!window.__softwareNotice"), NOTICE_WAIT_S, "the notice")
+                _close_notices(page, timeout)
+                if tab != "Plan":
+                    page.get_by_role("tab", name=tab).click()
+                page.evaluate("document.activeElement && document.activeElement.blur()")
+                page.mouse.move(0, size[1] - 1)  # no hover effects anywhere that matters
+                _wait(lambda: _plots_drawn(page), timeout, "the four plots")
+                _wait(lambda: _canvas_drawn(page), timeout, "the 3D canvas")
+                png = _settled_screenshot(page, timeout)
+                out.write_bytes(png)
+            finally:
+                browser.close()
+    except PlaywrightError as exc:
+        raise SnapshotError(f"the browser failed: {exc}".splitlines()[0], 1) from None
+
+
+def _close_notices(page, timeout: float) -> None:
+    """Wait until no notification is left (:data:`CLOSE_NOTICES_JS` clicks their close buttons)."""
+    page.evaluate(CLOSE_NOTICES_JS)
+    _wait(lambda: page.locator(".mantine-Notification-root").count() == 0, timeout, "the notifications to close")
+
+
+def _plots_drawn(page) -> bool:
+    charts = page.evaluate(CHARTS_JS)
+    return len(charts) == 4 and all(
+        c["points"] > 1 and c["xmax"] is not None and c["ymax"] is not None and c["cursor"] for c in charts
+    )
+
+
+def _canvas_drawn(page) -> bool:
+    """The three.js canvas (the largest canvas) shows the scene: many colours, not one flat background."""
+    from PIL import Image
+
+    canvases = page.locator("canvas").all()
+
+    def area(canvas) -> float:
+        box = canvas.bounding_box()
+        return box["width"] * box["height"] if box else 0.0
+
+    if not canvases:
+        return False
+    image = np.asarray(Image.open(io.BytesIO(max(canvases, key=area).screenshot())).convert("RGB"))
+    colours = len(np.unique(image.reshape(-1, 3) // 8, axis=0))
+    return colours > 50
+
+
+def _settled_screenshot(page, timeout: float, tries: int = 20) -> bytes:
+    """Screenshots until two in a row are the same (animations and late redraws have settled)."""
+    deadline = time.monotonic() + timeout
+    last = page.screenshot(animations="disabled", caret="hide")
+    for _ in range(tries):
+        time.sleep(0.3)
+        shot = page.screenshot(animations="disabled", caret="hide")
+        if shot == last or time.monotonic() > deadline:
+            return shot
+        last = shot
+    return last
+
+
+def image_difference(a, b, threshold: int = 40) -> float:
+    """Fraction of pixels whose largest channel difference exceeds ``threshold`` (0–255); same-size RGB arrays."""
+    a = np.asarray(a, np.int16)
+    b = np.asarray(b, np.int16)
+    if a.shape != b.shape:
+        raise ValueError(f"images differ in size: {a.shape} vs {b.shape}")
+    return float((np.abs(a - b).max(axis=-1) > threshold).mean())
