@@ -14,7 +14,7 @@ from workbench.kinematics import tip_pose
 
 
 def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "workbench", "plan", *args], capture_output=True, text=True, cwd=cwd)
+    return subprocess.run([sys.executable, "-m", "workbench", "plan", *args], capture_output=True, text=True, cwd=cwd, check=False)
 
 
 @pytest.fixture(scope="module")

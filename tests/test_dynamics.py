@@ -22,7 +22,7 @@ def lagrangian_model(dyn: ArmDynamics):
 
     def mass_matrix(q, h=1e-6):
         m = np.zeros((3, 3))
-        c0, r0 = coms(q)
+        _, r0 = coms(q)
         jv = [np.zeros((3, 3)) for _ in range(3)]
         jw = [np.zeros((3, 3)) for _ in range(3)]
         for k in range(3):

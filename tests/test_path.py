@@ -26,7 +26,7 @@ def test_path_passes_through_the_waypoints_in_order():
 def test_derivatives_are_those_of_q():
     path = joint_path(robot(), np.array(lift().waypoints))
     s, h = np.linspace(0.05, 0.95, 50), 1e-5
-    q, d1, d2, _ = path.evaluate(s)
+    _, d1, d2, _ = path.evaluate(s)
     np.testing.assert_allclose(d1, (path.evaluate(s + h)[0] - path.evaluate(s - h)[0]) / (2 * h), atol=1e-5)
     np.testing.assert_allclose(d2, (path.evaluate(s + h)[1] - path.evaluate(s - h)[1]) / (2 * h), atol=1e-3)
 

@@ -114,3 +114,28 @@ def test_unreachable_waypoint_is_reported():
     wps[1] = (3.2, 0.0, -2.3)
     out = plan(lift().updated(waypoints=tuple(wps)), robot())
     assert out.status is PlanStatus.UNREACHABLE and "waypoint 2" in out.message
+
+
+def test_jerk_passes_are_feasible_for_the_discrete_jerk_limit_and_do_not_raise_the_cost():
+    """The convex–concave property: linearising the convex midpoint gap gives an inner approximation."""
+    from dataclasses import replace
+
+    from workbench.path import joint_path
+    from workbench.planner import banded_backend
+    from workbench.planner.pipeline import build_problem
+    from workbench.planner.problem import JerkModel
+
+    rng = np.random.default_rng(41)
+    for _ in range(2):
+        request = lift().updated(waypoints=tuple(map(tuple, random_waypoints(rng))), grid=200, eta=0.5)
+        limits = request.joint_limits(robot().limits)
+        problem, _ = build_problem(robot(), joint_path(robot(), np.array(request.waypoints)), request, limits)
+        b = banded_backend.solve(replace(problem, jerk=None)).b
+        costs = []
+        for _ in range(4):
+            model = JerkModel.linearised(problem.jerk, b, problem.ds, np.ones((problem.n_segments + 1, 3)))
+            b = banded_backend.solve(problem, model, warm_start=b).b
+            a, b_mid, dt = problem.split(b)
+            assert (np.abs(problem.jerk.jerk(a, b_mid, dt)) <= limits.jerk * (1 + 1e-6)).all()
+            costs.append(problem.objective(b))
+        assert all(later <= earlier * (1 + 1e-7) for earlier, later in zip(costs, costs[1:])), costs

@@ -21,7 +21,7 @@ def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
 
     out = tmp_path / "replay.html"
     proc = subprocess.run([sys.executable, "-m", "workbench", "export-replay", "--grid", "100", "--fps", "20",
-                           "--out", str(out)], capture_output=True, text=True)
+                           "--out", str(out)], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
     assert out.stat().st_size > 100_000  # the viewer is embedded, not linked
     ARTIFACTS.mkdir(exist_ok=True)

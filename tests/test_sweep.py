@@ -57,7 +57,7 @@ def test_sweep_command_writes_table_csv_and_plot_and_calls_flat_tradeoffs_flat(t
     proc = subprocess.run(
         [sys.executable, "-m", "workbench", "sweep", "--payloads", "53", "--etas", "0,1", "--grid", "100",
          "--gravity", "compensated", "--out", str(tmp_path)],
-        capture_output=True, text=True,
+        capture_output=True, text=True, check=False,
     )
     assert proc.returncode == 0, proc.stderr
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))

@@ -80,10 +80,10 @@ def test_torque_limits_are_checked_against_recomputed_torque(outcome):
 
 def test_timed_trajectory_hits_the_grid_and_rests_at_both_ends(outcome):
     traj = outcome.trajectory
-    s, sd, sdd, _ = traj.path_state(traj.grid_t)
+    s, sd, _, _ = traj.path_state(traj.grid_t)
     np.testing.assert_allclose(s, traj.grid_s, atol=1e-12)
     assert np.all(np.diff(traj.s_of_t(np.linspace(0, traj.duration, 5000))) >= -1e-12)  # monotone
-    q, qd, qdd, _ = traj.at(np.array([0.0, traj.duration]))
+    _, qd, qdd, _ = traj.at(np.array([0.0, traj.duration]))
     np.testing.assert_allclose(qd, 0, atol=1e-12)
     np.testing.assert_allclose(qdd, 0, atol=1e-9)
     inner = slice(5, -5)

@@ -166,8 +166,8 @@ def table4_markdown(rows: list[dict], payloads, etas, gravity: str) -> str:
     lines = [
         f"# Time–energy trade-off (gravity {gravity})",
         "",
-        "Ours: duration T (s) and energy E = ∫ Σ (τᵢ/τ̄ᵢ)² dt (s) of the verified jerk-limited plan. "
-        "The paper's energy unit is not stated (its Table 4 says kg/m), so compare trends, not energy values.",
+        ("Ours: duration T (s) and energy E = ∫ Σ (τᵢ/τ̄ᵢ)² dt (s) of the verified jerk-limited plan. "
+         "The paper's energy unit is not stated (its Table 4 says kg/m), so compare trends, not energy values."),
         "",
         "| payload | method | η₁ | T ours | E ours | verified | T paper | E paper |",
         "|---|---|---|---|---|---|---|---|",

@@ -16,14 +16,14 @@ from __future__ import annotations
 
 import enum
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Callable
 
 import numpy as np
 
 from workbench.config import PlanRequest, RequestError
 from workbench.dynamics import ArmDynamics, path_dynamics
-from workbench.limits import JerkRows, MidpointRows, acceleration_rows, torque_rows, velocity_bound
+from workbench.limits import JerkRows, acceleration_rows, torque_rows, velocity_bound
 from workbench.path import JointPath, PathError, joint_path
 from workbench.planner.problem import JerkModel, PlanningProblem, SolveResult
 from workbench.robot import JointLimits, RobotModel
