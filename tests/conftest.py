@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import viser
 
 from workbench.config import PlanRequest, load_scenario
 from workbench.robot import RobotModel, load_robot
@@ -18,3 +19,11 @@ def robot() -> RobotModel:
 def lift_request() -> PlanRequest:
     """The built-in ``lift`` scenario."""
     return load_scenario("lift")
+
+
+@pytest.fixture
+def server():
+    """A real viser server on a free loopback port, stopped after the test."""
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()

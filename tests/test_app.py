@@ -19,7 +19,6 @@ import urllib.request
 
 import numpy as np
 import pytest
-import viser
 
 from workbench.app import state as st
 from workbench.app.playback import Clock
@@ -39,13 +38,6 @@ TIMEOUT = 120.0
 def fast(request: PlanRequest, **changes) -> PlanRequest:
     """Small grid, torque limits that make the payload matter (Table 3's, on τ − g)."""
     return request.updated(**{"grid": 100, "gravity": "compensated", **changes})
-
-
-@pytest.fixture
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
 
 
 @pytest.fixture

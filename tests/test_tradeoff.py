@@ -18,7 +18,6 @@ from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
-import viser
 
 from workbench.app.analysis import (
     FRONT_ETAS,
@@ -39,13 +38,6 @@ from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS, find_chromium
 
 TIMEOUT = 120.0
 SLACK = 1e-3  # the jerk loop stops when the cost settles to 0.1 %: T and E are that close to optimal
-
-
-@pytest.fixture
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
 
 
 @pytest.fixture

@@ -20,12 +20,14 @@ pure (numpy and strings) and is what the tabs draw.
 from __future__ import annotations
 
 import math
+import multiprocessing
 import threading
 import time
 import traceback
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
 
 from workbench.app.state import COARSE_GRID, request_key
 from workbench.config import PlanRequest
@@ -39,6 +41,48 @@ SMALLEST_COMPENSATED_ETA = 0.05
 PEAK_KINDS = ("velocity", "acceleration", "jerk")
 
 PlanFn = Callable[[PlanRequest, str], PlanOutcome]
+
+
+def _plan_summary_only(request: PlanRequest, backend: str) -> PlanOutcome:
+    """Plan in the worker process and send back only what the tabs read (no samples, path or problem)."""
+    from workbench.planner.pipeline import plan
+    from workbench.robot import load_robot
+
+    global _WORKER_ROBOT
+    if _WORKER_ROBOT is None:
+        _WORKER_ROBOT = load_robot()
+    out = plan(request, _WORKER_ROBOT, backend=backend)
+    return replace(out, path=None, problem=None, b=None, trajectory=None, samples=None)
+
+
+_WORKER_ROBOT = None
+
+
+class ProcessPlanner:
+    """A planner ``(request, backend) -> PlanOutcome`` that runs in a separate process.
+
+    The analyses plan a dozen times after every full plan; in a thread they would
+    hold the interpreter lock the replanner needs and delay the user's next plan,
+    in their own process they use the second core instead. The process starts on
+    the first call ("spawn": the server's threads are not forked).
+    """
+
+    def __init__(self) -> None:
+        self._pool: ProcessPoolExecutor | None = None
+        self._lock = threading.Lock()
+
+    def __call__(self, request: PlanRequest, backend: str) -> PlanOutcome:
+        with self._lock:
+            if self._pool is None:
+                self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+            pool = self._pool
+        return pool.submit(_plan_summary_only, request, backend).result()
+
+    def close(self) -> None:
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
 
 
 def front_etas(gravity: str, current: float | None = None) -> tuple[float, ...]:

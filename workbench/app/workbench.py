@@ -19,7 +19,7 @@ from pathlib import Path
 
 import viser
 
-from workbench.app.analysis import Analyst, Front, JerkComparison
+from workbench.app.analysis import Analyst, Front, JerkComparison, ProcessPlanner
 from workbench.app.panels import Panels, build_panels
 from workbench.app.playback import Clock, Player
 from workbench.app.plots import JOINT_COLORS, Plots
@@ -78,7 +78,8 @@ class Workbench:
         plan_fn: the planner ``(request, backend) -> PlanOutcome`` (tests may wrap it).
         fps: playback frame rate.
         analysis: compute the trade-off front and the jerk comparison after each full plan
-            (in the background, with their own planner calls; ``analysis_fn``, default the real planner).
+            (in the background, with their own planner calls; ``analysis_fn``, default the real planner
+            in a separate process, :class:`ProcessPlanner`).
     """
 
     def __init__(
@@ -133,9 +134,10 @@ class Workbench:
         self.player = Player(self.clock, self._frame, fps)
         self.replanner = Replanner(self._plan_fn, self._on_result, self._on_busy)
         self.analyst: Analyst | None = None
+        self._analysis_planner = ProcessPlanner()
         if analysis:
             self.analyst = Analyst(
-                analysis_fn or (lambda req, be: plan(req, self.robot, backend=be)),
+                analysis_fn or self._analysis_planner,
                 self._on_front,
                 self._on_jerk,
                 busy=self._user_busy,
@@ -161,6 +163,7 @@ class Workbench:
         self.replanner.close()
         if self.analyst is not None:
             self.analyst.close()
+        self._analysis_planner.close()
 
     def wait_idle(self, timeout: float | None = None) -> bool:
         """Block until no plan is pending or running (tests, benchmarks)."""
