@@ -38,9 +38,8 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
         urdf = ViserUrdf(server, yourdfpy.URDF.load(str(robot.urdf_path)), root_node_name="/excavator")
         curve = outcome.path.cartesian(np.linspace(0.0, 1.0, 200))
         points = np.stack([curve[:, 0], np.zeros(len(curve)), curve[:, 1]], axis=1)
-        server.scene.add_line_segments(
-            "/path", np.stack([points[:-1], points[1:]], axis=1), colors=(40, 120, 220), line_width=3.0
-        )
+        segments = np.stack([points[:-1], points[1:]], axis=1)
+        server.scene.add_line_segments("/path", segments, colors=(40, 120, 220), thickness=3.0, thickness_units="screen")
         tip = server.scene.add_icosphere("/tip", radius=0.04, color=(220, 40, 40))
         traj = outcome.trajectory
         times = np.arange(0.0, traj.duration + 1.0 / fps, 1.0 / fps)
