@@ -65,11 +65,9 @@ def run_export_replay(args: argparse.Namespace) -> int:
 
     try:
         request = build_request(args)
+        check_writable(args.out)
     except RequestError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
-    if not args.out.parent.is_dir():
-        print(f"error: cannot write {args.out}: no such directory {args.out.parent}", file=sys.stderr)
         return 2
     robot = load_robot()
     outcome = plan(request, robot, backend=args.backend)
@@ -149,6 +147,13 @@ def run_sweep(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def check_writable(*targets: Path | None) -> None:
+    """Raise :class:`RequestError` for an output file whose folder does not exist (checked before planning)."""
+    for target in targets:
+        if target is not None and not target.parent.is_dir():
+            raise RequestError(f"cannot write {target}: no such directory {target.parent}")
+
+
 def build_request(args: argparse.Namespace) -> PlanRequest:
     """The scenario with the command-line overrides applied (validated)."""
     request = load_scenario(args.scenario)
@@ -195,13 +200,10 @@ def run_plan(args: argparse.Namespace) -> int:
 
     try:
         request = build_request(args)
+        check_writable(args.out, args.csv)
     except RequestError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    for target in (args.out, args.csv):
-        if target is not None and not target.parent.is_dir():
-            print(f"error: cannot write {target}: no such directory {target.parent}", file=sys.stderr)
-            return 2
     robot = load_robot()
     outcome = plan(request, robot, backend=args.backend)
     text = summary(outcome, robot.joint_names)
