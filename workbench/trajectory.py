@@ -101,13 +101,13 @@ def timed_trajectory(
     and the acceleration jumps at grid points (its jerk is not bounded).
     """
     dt = segment_durations(b, np.diff(s))
-    if not smooth:
-        grid_t = np.concatenate([[0.0], np.cumsum(dt)])
-        a = np.diff(b) / (2 * np.diff(s))
-        quad = PPoly(np.stack([a / 2, np.sqrt(np.maximum(b[:-1], 0.0)), s[:-1]]), grid_t)
-        return TimedTrajectory(path, quad, grid_t, np.asarray(s, float), float(grid_t[-1]))
-    dt[[0, -1]] *= END_STRETCH
+    if smooth:
+        dt[[0, -1]] *= END_STRETCH
     grid_t = np.concatenate([[0.0], np.cumsum(dt)])
-    rest = [(1, 0.0), (2, 0.0)]
-    spline = make_interp_spline(grid_t, s, k=5, bc_type=(rest, rest))
-    return TimedTrajectory(path, spline, grid_t, np.asarray(s, float), float(grid_t[-1]))
+    if smooth:
+        rest = [(1, 0.0), (2, 0.0)]
+        s_of_t = make_interp_spline(grid_t, s, k=5, bc_type=(rest, rest))
+    else:
+        a = np.diff(b) / (2 * np.diff(s))
+        s_of_t = PPoly(np.stack([a / 2, np.sqrt(np.maximum(b[:-1], 0.0)), s[:-1]]), grid_t)
+    return TimedTrajectory(path, s_of_t, grid_t, np.asarray(s, float), float(grid_t[-1]))
