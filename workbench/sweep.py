@@ -12,7 +12,7 @@ import csv
 import math
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,8 +132,6 @@ def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", worker
     done = len(jobs) - len(runnable)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {pool.submit(run_job, jobs[k]): k for k in runnable}
-        from concurrent.futures import as_completed
-
         for fut in as_completed(futures):
             rows[futures[fut]] = fut.result()
             done += 1
