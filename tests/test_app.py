@@ -438,16 +438,15 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
     busy.bind(("127.0.0.1", 0))
     busy.listen()
     port = busy.getsockname()[1]
-    code = (
-        "import sys; from workbench.app.server import serve; from workbench.config import load_scenario; "
-        f"sys.exit(serve(load_scenario({str(scenario)!r}), port={port}))"
-    )
+    # Plain `workbench [options]` is `workbench serve [options]`; its own session, so the
+    # interrupt below reaches the whole process group as a terminal's Ctrl-C does.
     proc = subprocess.Popen(
-        [sys.executable, "-c", code],
+        [sys.executable, "-m", "workbench", "--scenario", str(scenario), "--port", str(port)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        start_new_session=True,
     )
     try:
         line = ""
@@ -460,8 +459,10 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
         assert actual != port and f"port {port} was busy" in line
         with urllib.request.urlopen(f"http://127.0.0.1:{actual}/", timeout=10) as response:
             assert response.status == 200
-        proc.send_signal(signal.SIGINT)
+        time.sleep(3)  # let the first full plan start its background analyses (a second process)
+        os.killpg(proc.pid, signal.SIGINT)
         assert proc.wait(30) == 0
+        assert "Traceback" not in proc.stderr.read()
     finally:
         busy.close()
         if proc.poll() is None:

@@ -244,9 +244,10 @@ def main(argv: list[str] | None = None) -> int:
     _sweep_parser(sub)
     _replay_parser(sub)
     _snapshot_parser(sub)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] not in sub.choices and argv[0] not in ("-h", "--help"):
+        argv = ["serve", *argv]  # plain `workbench [--port …]` is `workbench serve [--port …]`
     args = parser.parse_args(argv)
-    if args.command is None:
-        args = parser.parse_args(["serve", *(argv or [])])
     np.set_printoptions(precision=4, suppress=True)
     commands = {"plan": run_plan, "sweep": run_sweep, "export-replay": run_export_replay, "serve": run_serve,
                 "snapshot": run_snapshot}

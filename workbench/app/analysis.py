@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import signal
 import threading
 import time
 import traceback
@@ -58,6 +59,11 @@ def _plan_summary_only(request: PlanRequest, backend: str) -> PlanOutcome:
 _WORKER_ROBOT = None
 
 
+def _ignore_interrupt() -> None:
+    """Ctrl-C in the terminal reaches the whole process group: the server stops this worker itself."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class ProcessPlanner:
     """A planner ``(request, backend) -> PlanOutcome`` that runs in a separate process.
 
@@ -74,7 +80,9 @@ class ProcessPlanner:
     def __call__(self, request: PlanRequest, backend: str) -> PlanOutcome:
         with self._lock:
             if self._pool is None:
-                self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+                self._pool = ProcessPoolExecutor(
+                    max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupt
+                )
             pool = self._pool
         return pool.submit(_plan_summary_only, request, backend).result()
 
