@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 import viser
 
+from workbench.app.workbench import Workbench
 from workbench.config import PlanRequest, load_scenario
 from workbench.robot import RobotModel, load_robot
 
@@ -27,3 +28,24 @@ def server():
     srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     yield srv
     srv.stop()
+
+
+WORKBENCH_TIMEOUT = 120.0  # s; generous for 2 shared cores
+
+
+@pytest.fixture
+def make_workbench(server, robot):
+    """Factory of workbenches on the test's server, started and waited for until the first plan is drawn."""
+    made = []
+
+    def make(request: PlanRequest, **kwargs) -> Workbench:
+        wb = Workbench(server, request, robot=robot, fps=10.0, **kwargs)
+        made.append(wb)
+        wb.start()
+        assert wb.wait_published(1, WORKBENCH_TIMEOUT)
+        assert wb.wait_idle(WORKBENCH_TIMEOUT)
+        return wb
+
+    yield make
+    for wb in made:
+        wb.close()

@@ -40,23 +40,6 @@ def fast(request: PlanRequest, **changes) -> PlanRequest:
     return request.updated(**{"grid": 100, "gravity": "compensated", **changes})
 
 
-@pytest.fixture
-def make_workbench(server, robot):
-    made = []
-
-    def make(request: PlanRequest, **kwargs) -> Workbench:
-        wb = Workbench(server, request, robot=robot, fps=10.0, **kwargs)
-        made.append(wb)
-        wb.start()
-        assert wb.wait_published(1, TIMEOUT)
-        assert wb.wait_idle(TIMEOUT)
-        return wb
-
-    yield make
-    for wb in made:
-        wb.close()
-
-
 def duration_in(markdown: str) -> float:
     return float(re.search(r"Duration: (\d+\.\d+) s", markdown).group(1))
 

@@ -41,20 +41,15 @@ SLACK = 1e-3  # the jerk loop stops when the cost settles to 0.1 %: T and E are 
 
 
 @pytest.fixture
-def make_workbench(server, robot):
-    made = []
+def make_workbench(make_workbench):
+    """The shared factory, also waiting for the first plan's trade-off front and jerk comparison."""
 
     def make(request: PlanRequest, **kwargs) -> Workbench:
-        wb = Workbench(server, request, robot=robot, fps=10.0, **kwargs)
-        made.append(wb)
-        wb.start()
-        assert wb.wait_published(1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+        wb = make_workbench(request, **kwargs)
         assert wb.wait_analysis(TIMEOUT)
         return wb
 
-    yield make
-    for wb in made:
-        wb.close()
+    return make
 
 
 def click(handle, value: str, client_id: int = 7) -> None:

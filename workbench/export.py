@@ -42,8 +42,7 @@ def trajectory_document(outcome: PlanOutcome, joint_names: tuple[str, ...]) -> d
         "metrics": {
             "time_s": outcome.time_s,
             "energy": outcome.energy,
-            **{f"peak_{k}": ver.peaks[k].tolist() for k in ("velocity", "acceleration", "jerk")},
-            "peak_effort": ver.peaks["effort"].tolist(),
+            **{f"peak_{k}": ver.peaks[k].tolist() for k in ("velocity", "acceleration", "jerk", "effort")},
             "ratios": {k: v.tolist() for k, v in ver.ratios.items()},
             "path_error_m": ver.path_error_m,
             "verified": ver.passed,
