@@ -27,12 +27,12 @@ import time
 import traceback
 from collections import OrderedDict
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import CancelledError, ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 
 from workbench.app.state import COARSE_GRID, request_key
 from workbench.config import PlanRequest
-from workbench.planner.pipeline import PlanOutcome
+from workbench.planner.pipeline import PlanOutcome, PlanStatus
 from workbench.sweep import FLAT_TOLERANCE
 
 FRONT_ETAS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0)
@@ -76,21 +76,37 @@ class ProcessPlanner:
     def __init__(self) -> None:
         self._pool: ProcessPoolExecutor | None = None
         self._lock = threading.Lock()
+        self._closed = False
 
     def __call__(self, request: PlanRequest, backend: str) -> PlanOutcome:
-        with self._lock:
+        with self._lock:  # submit under the lock: never to a pool that close() is shutting down
+            if self._closed:
+                return _closed_outcome(request)
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(
                     max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupt
                 )
-            pool = self._pool
-        return pool.submit(_plan_summary_only, request, backend).result()
+            future = self._pool.submit(_plan_summary_only, request, backend)
+        try:
+            return future.result()
+        except CancelledError:
+            return _closed_outcome(request)
 
     def close(self) -> None:
+        """Cancel queued plans, let a running one finish, and stop the process.
+
+        It waits: a pool left shutting down at interpreter exit races its own atexit
+        hook on CPython 3.11 (``OSError: Bad file descriptor`` printed on Ctrl-C).
+        """
         with self._lock:
+            self._closed = True
             pool, self._pool = self._pool, None
         if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _closed_outcome(request: PlanRequest) -> PlanOutcome:
+    return PlanOutcome(PlanStatus.SOLVER_FAILED, "the workbench is closing", request)
 
 
 def front_etas(gravity: str, current: float | None = None) -> tuple[float, ...]:
@@ -588,8 +604,6 @@ class Analyst:
             return self._plan_fn(request, backend)
         except Exception as exc:  # noqa: BLE001 -- an analysis bug must not kill the worker
             traceback.print_exc()
-            from workbench.planner.pipeline import PlanStatus
-
             return PlanOutcome(PlanStatus.SOLVER_FAILED, f"planner error: {type(exc).__name__}: {exc}", request)
 
     def _publish(self, callback: Callable[..., None], *args) -> None:
