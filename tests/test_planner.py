@@ -139,3 +139,27 @@ def test_jerk_passes_are_feasible_for_the_discrete_jerk_limit_and_do_not_raise_t
             assert (np.abs(problem.jerk.jerk(a, b_mid, dt)) <= limits.jerk * (1 + 1e-6)).all()
             costs.append(problem.objective(b))
         assert all(later <= earlier * (1 + 1e-7) for earlier, later in zip(costs, costs[1:])), costs
+
+
+@pytest.mark.parametrize("seed", [31, 32])
+def test_a_plan_warm_started_from_a_nearby_plan_verifies_agrees_and_needs_fewer_solves(seed):
+    rng = np.random.default_rng(seed)
+    first = lift().updated(waypoints=tuple(map(tuple, random_waypoints(rng, spread=0.05))), grid=200)
+    moved = np.array(first.waypoints)
+    moved[1, :2] += rng.uniform(-0.02, 0.02, 2)  # one drag step of waypoint 2
+    request = first.updated(waypoints=tuple(map(tuple, moved)))
+    previous = plan(first, robot())
+    cold, warm = plan(request, robot()), plan(request, robot(), warm=previous)
+    assert previous.ok and cold.ok and warm.ok, (cold.message, warm.message)
+    assert_within_limits(warm)
+    assert abs(warm.time_s / cold.time_s - 1) < 2e-3 and abs(warm.energy / cold.energy - 1) < 5e-3
+    assert warm.solver.solves < cold.solver.solves
+    # The jerk rows it was tightened with are carried on, never loosened.
+    assert warm.jerk_scale.shape == (201, 3) and (warm.jerk_scale <= previous.jerk_scale + 1e-15).all()
+
+
+def test_a_warm_start_that_does_not_fit_is_ignored():
+    request = lift().updated(grid=200)
+    other_grid = plan(request.updated(grid=150), robot())
+    cold, ignored = plan(request, robot()), plan(request, robot(), warm=other_grid)
+    assert ignored.ok and ignored.time_s == cold.time_s and ignored.solver.solves == cold.solver.solves

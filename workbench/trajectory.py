@@ -63,10 +63,18 @@ class TimedTrajectory:
         qddd = d3 * sd**3 + 3 * d2 * sd * sdd + d1 * sddd
         return q, qd, qdd, qddd
 
-    def sample(self, rate_hz: float, dynamics: InverseDynamics) -> Samples:
-        """Uniform samples every 1/rate s from 0 until the first sample at or past T."""
+    def clock(self, rate_hz: float) -> npt.NDArray[np.float64]:
+        """Sample times (K,): every 1/rate s from 0 until the first sample at or past T."""
         count = int(np.ceil(self.duration * rate_hz - 1e-9)) + 1
-        t = np.arange(count) / rate_hz
+        return np.arange(count) / rate_hz
+
+    def positions(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """q (K, n) at times t (K,) (rad): all the time-domain check needs."""
+        return self.path.spline(self.path_state(t)[0])
+
+    def sample(self, rate_hz: float, dynamics: InverseDynamics) -> Samples:
+        """Uniform samples on :meth:`clock`, with torques from the analytic derivatives."""
+        t = self.clock(rate_hz)
         q, qd, qdd, qddd = self.at(t)
         return Samples(t, q, qd, qdd, qddd, dynamics.inverse_dynamics(q, qd, qdd), rate_hz)
 

@@ -123,7 +123,8 @@ def verify(
         q: joint angles (rad).
         payload_kg: payload for the torque recomputation.
         gravity: ``included`` checks τ, ``compensated`` checks τ − g.
-        curve: the requested bucket-tip curve; None skips the path check.
+        curve: the requested bucket-tip curve; None skips the path check (see
+            :func:`path_deviation`: it depends on the joint path only, not on the timing).
         check_torque: False when the plan ignored torque (the peaks are still reported).
         check_jerk: False when the plan did not limit jerk (likewise).
     """
@@ -145,12 +146,14 @@ def verify(
         for j in np.flatnonzero(ratios[kind] > 1 + LIMIT_TOLERANCE):
             k = int(np.argmax(mag[:, j]))
             violations.append(Violation(kind, robot.joint_names[j], float(ratios[kind][j]), float(t[k])))
-    path_err = pitch_err = 0.0
-    if curve is not None:
-        pose = tip_pose(robot, q)
-        dist, nearest = curve.nearest(pose[:, :2])
-        path_err = float(dist.max())
-        pitch_err = float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - nearest[:, 2])))).max())
+    path_err, pitch_err = (0.0, 0.0) if curve is None else path_deviation(robot, q, curve)
     # From rest with |q̈| ≤ A, the central difference at the first sample is ≤ A h/4.
     rest = float((np.maximum(np.abs(qd[0]), np.abs(qd[-1])) / (limits.acceleration * h / 2)).max())
     return Verification(ratios, peaks, path_err, pitch_err, rest, qddd / limits.jerk, violations)
+
+
+def path_deviation(robot: RobotModel, q: npt.NDArray[np.float64], curve: CartesianPath) -> tuple[float, float]:
+    """Largest bucket-tip distance (m) and pitch error (rad) of joint angles q (K, n) from ``curve``."""
+    pose = tip_pose(robot, q)
+    dist, nearest = curve.nearest(pose[:, :2])
+    return float(dist.max()), float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - nearest[:, 2])))).max())

@@ -28,7 +28,7 @@ from workbench.path import JointPath, PathError, joint_path
 from workbench.planner.problem import JerkModel, PlanningProblem, SolveResult
 from workbench.robot import JointLimits, RobotModel
 from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
-from workbench.verify import Verification, verify
+from workbench.verify import Verification, path_deviation, verify
 
 SCP_TOLERANCE = 1e-3  # relative cost change that ends the jerk loop
 MAX_SOLVES = 30
@@ -88,6 +88,8 @@ class PlanOutcome:
         time_s, energy: duration (s) and energy ∫Σ(τ/τ̄)² dt (s) of the plan.
         waypoint: 0-based index of the unreachable waypoint, if that is the fault.
         segment: 0-based index of the segment (waypoint k → k+1) that leaves the workspace.
+        jerk_scale: (N+1, n) factors ≤ 1 on the jerk rows' limits after the last pass
+            (below 1 where the time-domain check made the loop tighten them).
     """
 
     status: PlanStatus
@@ -105,6 +107,7 @@ class PlanOutcome:
     energy: float = float("nan")
     waypoint: int | None = None
     segment: int | None = None
+    jerk_scale: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -168,17 +171,15 @@ def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> Planni
     return replace(problem, **changes)
 
 
-def tightened_jerk_scale(
-    scale: np.ndarray, traj: TimedTrajectory, samples: Samples, ratio: np.ndarray
-) -> np.ndarray:
-    """Divide each jerk row's scale (N+1, n) by the time-domain excess seen while it applies.
+def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,).
 
     Row r spans the time between the midpoints of segments r−1 and r; a sample's
     excess is charged to its row and both neighbours (finite differences spread).
     """
     dt = np.diff(traj.grid_t)
     mids = np.concatenate([[0.0], traj.grid_t[:-1] + dt / 2, [traj.duration]])
-    rows = np.clip(np.searchsorted(mids, samples.t) - 1, 0, len(scale) - 1)
+    rows = np.clip(np.searchsorted(mids, t) - 1, 0, len(scale) - 1)
     excess = np.ones_like(scale)
     for shift in (-1, 0, 1):
         np.maximum.at(excess, np.clip(rows + shift, 0, len(scale) - 1), ratio)
@@ -203,15 +204,22 @@ def _backend(name: str) -> Callable[..., SolveResult]:
     raise RequestError(f"backend: unknown {name!r}, expected one of {BACKENDS}")
 
 
-def plan(request: PlanRequest, robot: RobotModel, backend: str = DEFAULT_BACKEND) -> PlanOutcome:
+def plan(
+    request: PlanRequest, robot: RobotModel, backend: str = DEFAULT_BACKEND, warm: PlanOutcome | None = None
+) -> PlanOutcome:
     """Plan, time and verify ``request`` on ``robot``; see :class:`PlanOutcome`.
 
     If a back end other than the reference fails or its plan does not verify,
     the plan is redone with the reference (Clarabel) and the message says so;
     ``plan_time_s`` then covers both attempts.
+
+    ``warm``: a good plan of a nearby request on the same grid (the previous drag
+    position, say). Its ṡ² profile is the solver's starting point, and the jerk loop
+    starts linearised there, with its tightened jerk rows, instead of from a
+    jerk-free solve; the plan is verified just the same. Ignored if it does not fit.
     """
     start = time.perf_counter()
-    outcome = _plan_with(request, robot, backend, start)
+    outcome = _plan_with(request, robot, backend, start, warm)
     # A one-pass plan that does not verify is the baseline's own result, not the back end's fault.
     suspect = outcome.status in (PlanStatus.SOLVER_FAILED, PlanStatus.SOLVER_INACCURATE) or (
         outcome.status is PlanStatus.NOT_VERIFIED and request.jerk_method == "scp"
@@ -223,7 +231,37 @@ def plan(request: PlanRequest, robot: RobotModel, backend: str = DEFAULT_BACKEND
     return replace(retry, message=f"{retry.message} ({note})")
 
 
-def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: float) -> PlanOutcome:
+class WarmPlanner:
+    """:func:`plan` for a replanning session: each plan starts from the last good plan on its grid.
+
+    Consecutive requests of an interactive session (drag steps, slider moves) are
+    close, so the previous plan is a good start (see ``warm`` in :func:`plan`).
+    For one caller at a time (the workbench's replanning thread).
+    """
+
+    def __init__(self, robot: RobotModel) -> None:
+        self.robot = robot
+        self._last: dict[int, PlanOutcome] = {}  # grid → last good plan
+
+    def __call__(self, request: PlanRequest, backend: str = DEFAULT_BACKEND) -> PlanOutcome:
+        out = plan(request, self.robot, backend=backend, warm=self._last.get(request.grid))
+        if out.ok:
+            self._last[request.grid] = out
+        return out
+
+
+def _warm_profile(warm: PlanOutcome | None, request: PlanRequest, dof: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """(b (N+1,), jerk scale (N+1, n)) of ``warm`` if it can start ``request``'s plan, else None."""
+    n = request.grid + 1
+    if warm is None or not warm.ok or warm.b is None or warm.b.shape != (n,):
+        return None
+    scale = warm.jerk_scale if warm.jerk_scale is not None and warm.jerk_scale.shape == (n, dof) else None
+    return warm.b, np.ones((n, dof)) if scale is None else scale
+
+
+def _plan_with(
+    request: PlanRequest, robot: RobotModel, backend: str, start: float, warm: PlanOutcome | None = None
+) -> PlanOutcome:
     """:func:`plan` with one back end; ``start`` is when the request arrived (perf_counter)."""
     try:
         request = request.validate()
@@ -264,18 +302,23 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
         return replace(base, status=PlanStatus.SOLVER_FAILED, message=f"solver failed: {result.message}",
                        solver=report())
 
-    def check(b: np.ndarray) -> tuple[TimedTrajectory, Samples, Verification]:
+    def check(b: np.ndarray) -> tuple[TimedTrajectory, np.ndarray, Verification]:
+        """Time b and check every limit on the uniform clock (the path check waits for the last pass)."""
         traj = timed_trajectory(path, problem.s, b, smooth=request.jerk)
-        samples = traj.sample(request.sample_rate_hz, dynamics)
-        ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian,
+        t = traj.clock(request.sample_rate_hz)
+        ver = verify(robot, limits, t, traj.positions(t), request.payload_kg, request.gravity,
                      check_torque=not request.ignore_torque, check_jerk=request.jerk)
         where = [replace(v, s=float(traj.path_state(np.array([v.time_s]))[0][0])) for v in ver.violations]
-        return traj, samples, replace(ver, violations=where)
+        return traj, t, replace(ver, violations=where)
 
     current = problem
     scale = np.ones((problem.n_segments + 1, robot.dof))
     one_pass = request.jerk_method == "one-pass"
-    b = run(replace(current, jerk=None), None)  # jerk-free: the plan itself, or the first linearisation point
+    start_from = None if one_pass else _warm_profile(warm, request, robot.dof)
+    if start_from is not None and current.jerk is not None:
+        b, scale = start_from  # the first linearisation point and the rows tightened there
+    else:  # jerk-free: the plan itself, or the first linearisation point
+        b = run(replace(current, jerk=None), None, warm=None if start_from is None else start_from[0])
     while not isinstance(b, PlanOutcome):
         if current.jerk is not None:
             model = JerkModel.linearised(current.jerk, b, current.ds, scale, frozen=one_pass)
@@ -284,7 +327,7 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
                 break
             stats["scp"] += 1
             history.append(current.objective(b))
-        traj, samples, ver = check(b)
+        traj, t, ver = check(b)
         settled = current.jerk is None or (
             len(history) >= 2 and abs(history[-2] - history[-1]) <= SCP_TOLERANCE * abs(history[-1])
         )
@@ -293,16 +336,19 @@ def _plan_with(request: PlanRequest, robot: RobotModel, backend: str, start: flo
         if not ver.passed:
             # The continuous trajectory exceeded a limit somewhere: tighten there and go on.
             if current.jerk is not None:
-                scale = tightened_jerk_scale(scale, traj, samples, ver.jerk_ratio)
+                scale = tightened_jerk_scale(scale, traj, t, ver.jerk_ratio)
             current = tightened(current, ver.ratios)
             if current.jerk is None:
                 b = run(current, None)
     if isinstance(b, PlanOutcome):
         return b
 
+    samples = traj.sample(request.sample_rate_hz, dynamics)
+    path_error, pitch_error = path_deviation(robot, samples.q, path.cartesian)
+    ver = replace(ver, path_error_m=path_error, pitch_error_rad=pitch_error)
     time_s, energy = traj.duration, samples_energy(samples, traj.duration, limits, request, dynamics)
-    out = replace(base, status=PlanStatus.OK, b=b, trajectory=traj, samples=samples, verification=ver, time_s=time_s, energy=energy,
-                  solver=report())
+    out = replace(base, status=PlanStatus.OK, b=b, trajectory=traj, samples=samples, verification=ver, time_s=time_s,
+                  energy=energy, solver=report(), jerk_scale=scale if current.jerk is not None else None)
     if not ver.passed:
         status = PlanStatus.SOLVER_INACCURATE if last_status == "inaccurate" else PlanStatus.NOT_VERIFIED
         return replace(out, status=status, message="verification failed: " + "; ".join(ver.failures()))
