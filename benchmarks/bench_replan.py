@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         wb.wait_published(2 if args.grid > args.coarse else 1, 600)
         wb.wait_idle(600)
         x0, z0, _ = request.waypoints[1]
-        steps, releases, publish = [], [], []
+        steps, releases, publish, planning = [], [], [], []
         for rep in range(args.reps):
             x, z = x0 + 0.01 * (rep + 1), z0 - 0.005 * (rep + 1)
             position = task_to_world([[x, z, 0.0]])[0]
@@ -78,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
             wb.drag_waypoint(1, position, "update")
             steps.append(wait_for_plan(wb, x, z, preview=True, since=t0))
             publish.append(wb.last_publish_s)
+            planning.append(wb.view.outcome.solver.plan_time_s)
             wb.wait_idle(600)
             t0 = time.perf_counter()
             wb.drag_waypoint(1, position, "end")
@@ -118,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
             "drag_step_s": summary(steps),
             "release_s": summary(releases),
             "publish_s": summary(publish),
+            "drag_step_planning_s": summary(planning),
             "continuous_drag": {
                 "seconds": args.drag_seconds,
                 "updates_sent": i,
@@ -142,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         f"  release → full plan drawn:   median {result['release_s']['median']:.3f} s "
         f"(min {result['release_s']['min']:.3f}, max {result['release_s']['max']:.3f})"
     )
+    print(f"  of a drag step, planning:    median {1000 * result['drag_step_planning_s']['median']:.1f} ms")
     print(f"  drawing a result (server):   median {1000 * result['publish_s']['median']:.1f} ms")
     cd = result["continuous_drag"]
     age = cd["age_of_drawn_position_s"]

@@ -24,6 +24,7 @@ from workbench.app.analysis import (
     SMALLEST_COMPENSATED_ETA,
     Front,
     FrontPoint,
+    ProcessPlanner,
     front_etas,
     front_summary,
     front_svg,
@@ -197,6 +198,36 @@ def test_the_analyses_wait_while_a_waypoint_is_dragged(server, robot, lift_reque
         assert wb.front.complete and wb.front.request.waypoints[1][0] == pytest.approx(x + 0.05)
     finally:
         wb.close()
+
+
+def process_state(pid: int) -> str:
+    """The kernel's one-letter state of a process: R running, S sleeping, T stopped."""
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+
+
+def test_the_analysis_process_is_stopped_while_paused_and_a_call_or_the_timeout_resumes_it(lift_request):
+    planner = ProcessPlanner(resume_after_s=0.5)
+    request = lift_request.updated(grid=100, jerk=False)
+    try:
+        first = planner(request, "banded")
+        assert first.ok and first.samples is None  # only the summary crosses the process boundary
+        pid = planner._pid
+        planner.pause()
+        assert process_state(pid) == "T"
+        assert planner(request.updated(eta=0.4), "banded").ok  # a new analysis solve resumes it
+        assert process_state(pid) != "T"
+        # Paused during a solve: that solve waits, and goes on by itself after resume_after_s.
+        done = {}
+        worker = threading.Thread(target=lambda: done.setdefault("out", planner(request.updated(grid=2000, jerk=True), "banded")))
+        worker.start()
+        time.sleep(0.05)
+        planner.pause()
+        time.sleep(0.2)
+        assert process_state(pid) == "T" and worker.is_alive()
+        worker.join(30)
+        assert done["out"].ok and process_state(pid) != "T"
+    finally:
+        planner.close()
 
 
 # -- the jerk tab --------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import os
 import signal
 import threading
 import time
@@ -28,6 +29,7 @@ import traceback
 from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import CancelledError, ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FuturesTimeout
 from dataclasses import dataclass, field, replace
 
 from workbench.app.state import COARSE_GRID, request_key
@@ -71,12 +73,20 @@ class ProcessPlanner:
     hold the interpreter lock the replanner needs and delay the user's next plan,
     in their own process they use the second core instead. The process starts on
     the first call ("spawn": the server's threads are not forked).
+
+    While the user drags, the analyses' results are stale before they are done, and
+    on two cores the process would take a core from the previews: :meth:`pause`
+    stops it (SIGSTOP) and it continues (SIGCONT) on :meth:`resume`, on the next call,
+    or by itself ``resume_after_s`` after the last pause (a lost "drag ended").
     """
 
-    def __init__(self) -> None:
+    def __init__(self, resume_after_s: float = 2.0) -> None:
         self._pool: ProcessPoolExecutor | None = None
+        self._pid: int | None = None
         self._lock = threading.Lock()
         self._closed = False
+        self._paused_at: float | None = None
+        self.resume_after_s = resume_after_s
 
     def __call__(self, request: PlanRequest, backend: str) -> PlanOutcome:
         with self._lock:  # submit under the lock: never to a pool that close() is shutting down
@@ -86,11 +96,38 @@ class ProcessPlanner:
                 self._pool = ProcessPoolExecutor(
                     max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupt
                 )
+                self._pid = self._pool.submit(os.getpid).result()
+            self._signal(None)
             future = self._pool.submit(_plan_summary_only, request, backend)
-        try:
-            return future.result()
-        except CancelledError:
-            return _closed_outcome(request)
+        while True:
+            try:
+                return future.result(timeout=0.1)
+            except FuturesTimeout:
+                with self._lock:
+                    if self._paused_at is not None and time.monotonic() - self._paused_at > self.resume_after_s:
+                        self._signal(None)
+            except CancelledError:
+                return _closed_outcome(request)
+
+    def pause(self) -> None:
+        """Stop the process where it is (no-op before it started or where SIGSTOP does not exist)."""
+        with self._lock:
+            self._signal(time.monotonic())
+
+    def resume(self) -> None:
+        with self._lock:
+            self._signal(None)
+
+    def _signal(self, paused_at: float | None) -> None:
+        """Pause (``paused_at`` = now) or resume (None) the process; call with the lock held."""
+        if self._pid is None or not hasattr(signal, "SIGSTOP"):
+            return
+        if (paused_at is None) != (self._paused_at is None):
+            try:
+                os.kill(self._pid, signal.SIGCONT if paused_at is None else signal.SIGSTOP)
+            except ProcessLookupError:
+                return
+        self._paused_at = paused_at
 
     def close(self) -> None:
         """Cancel queued plans, let a running one finish, and stop the process.
@@ -100,6 +137,7 @@ class ProcessPlanner:
         """
         with self._lock:
             self._closed = True
+            self._signal(None)
             pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)

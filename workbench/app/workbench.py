@@ -46,7 +46,7 @@ from workbench.app.view import PlanView, bucket_length, plan_view, world_to_task
 from workbench.config import PlanRequest, RequestError
 from workbench.export import trajectory_csv, trajectory_json
 from workbench.planner import pipeline
-from workbench.planner.pipeline import PlanOutcome, plan
+from workbench.planner.pipeline import PlanOutcome, WarmPlanner
 from workbench.robot import DEFAULT_URDF, RobotModel, load_robot
 
 CURSOR_PERIOD_S = 0.25
@@ -75,7 +75,8 @@ class Workbench:
         backend: planner back end name (``plan(..., backend=...)``), a setting of the state;
             None: the planner's default (``pipeline.DEFAULT_BACKEND``).
         coarse_grid: grid of the preview plans while a waypoint is dragged.
-        plan_fn: the planner ``(request, backend) -> PlanOutcome`` (tests may wrap it).
+        plan_fn: the planner ``(request, backend) -> PlanOutcome`` (tests may wrap it); default a
+            :class:`WarmPlanner`, each plan warm-started from the last one on its grid.
         fps: playback frame rate.
         analysis: compute the trade-off front and the jerk comparison after each full plan
             (in the background, with their own planner calls; ``analysis_fn``, default the real planner
@@ -114,7 +115,7 @@ class Workbench:
         self._last_cursor = 0.0
         self._first_preview: tuple[int, int] | None = None  # (job id, revision) of the coarse plan at start
         self.plots: Plots | None = None
-        self._plan_fn = plan_fn or (lambda req, be: plan(req, self.robot, backend=be))
+        self._plan_fn = plan_fn or WarmPlanner(self.robot)
         self.backends = tuple(getattr(pipeline, "BACKENDS", ("clarabel",)))
         if backend not in self.backends:
             self.backends = (backend, *self.backends)
@@ -216,6 +217,8 @@ class Workbench:
         with self.state.lock:
             self._dragging = None if phase == "end" else k
             self._last_drag_s = time.monotonic()
+            if phase != "end":  # analyses of the plan being dragged away are stale: free the core for previews
+                self._analysis_planner.pause()
             if phase == "start":
                 self.select_waypoint(k, client)
             elif phase == "end":
@@ -467,6 +470,7 @@ class Workbench:
                 self._clear_notes()
                 self._sync()
             if self.analyst is not None and not view.preview:
+                self._analysis_planner.resume()
                 self.analyst.submit(outcome, job.backend)
         else:
             fault = locate_fault(outcome, job.change)
