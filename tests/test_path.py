@@ -52,3 +52,19 @@ def test_coincident_waypoints_are_refused():
     wp[1] = wp[0]
     with pytest.raises(PathError, match="coincide"):
         joint_path(robot(), wp)
+
+
+@pytest.mark.parametrize("seed", [41, 42])
+def test_nearest_point_of_the_curve_matches_a_brute_force_search(seed):
+    rng = np.random.default_rng(seed)
+    curve = joint_path(robot(), random_waypoints(rng)).cartesian
+    fine = curve(np.linspace(0.0, 1.0, 200001))  # about 20 µm apart
+    points = curve(rng.uniform(0, 1, 200))[:, :2] + rng.normal(0, 0.02, (200, 2))
+    points[:5] = fine[[0, 0, -1, -1, 0], :2] + [[-0.05, 0.0], [0.0, -0.05], [0.05, 0.0], [0.0, 0.05], [0, 0]]  # beyond the ends
+    dist, pose = curve.nearest(points)
+    best = np.array([np.linalg.norm(fine[:, :2] - p, axis=1).min() for p in points])
+    np.testing.assert_allclose(dist, best, atol=1e-5)
+    # The pose returned is on the curve and at that distance from the point.
+    np.testing.assert_allclose(np.linalg.norm(pose[:, :2] - points, axis=1), dist, atol=1e-12)
+    on_curve = np.array([np.linalg.norm(fine[:, :2] - p, axis=1).min() for p in pose[:, :2]])
+    assert on_curve.max() < 1e-5  # a chord's sagitta, far below the 1 mm path tolerance

@@ -21,10 +21,19 @@ Gravity = Literal["included", "compensated"]
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (K, 3) arrays (or with a (3,) vector), without np.cross's overhead."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    """Row-wise cross product of (K, 3) arrays, without np.cross's overhead."""
+    out = np.empty(a.shape)
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
+    return out
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]× (3, 3): rows a (K, 3) give a × v = a @ [v]× and v × a = a @ [v]×ᵀ (one matmul each)."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class InverseDynamics(Protocol):
@@ -83,34 +92,26 @@ class ArmDynamics:
         for i, link in enumerate(links):
             rot = link.origin_rotation @ axis_rotation(link.axis, q[:, i])  # parent ← child
             rt = np.swapaxes(rot, 1, 2)
-            p = link.origin_translation
-            acc = np.einsum("kij,kj->ki", rt, acc + _cross(alpha, p) + _cross(omega, _cross(omega, p)))
+            skew_p, skew_com, skew_axis = _skew(link.origin_translation), _skew(link.com), _skew(link.axis)
+            acc = np.einsum("kij,kj->ki", rt, acc + alpha @ skew_p + _cross(omega, omega @ skew_p))
             w_parent = np.einsum("kij,kj->ki", rt, omega)
             omega = w_parent + qd[:, i, None] * link.axis
-            alpha = (
-                np.einsum("kij,kj->ki", rt, alpha)
-                + qdd[:, i, None] * link.axis
-                + _cross(w_parent, qd[:, i, None] * link.axis)
-            )
-            a_com = acc + _cross(alpha, link.com) + _cross(omega, _cross(omega, link.com))
-            i_w = omega @ link.inertia.T
+            alpha = np.einsum("kij,kj->ki", rt, alpha) + qdd[:, i, None] * link.axis + qd[:, i, None] * (w_parent @ skew_axis)
+            a_com = acc + alpha @ skew_com + _cross(omega, omega @ skew_com)
             rots.append(rot)
             forces.append(link.mass * a_com)
-            moments.append(alpha @ link.inertia.T + _cross(omega, i_w))
+            moments.append(alpha @ link.inertia.T + _cross(omega, omega @ link.inertia.T))
         tau = np.zeros((k, len(links)))
-        f_child = np.zeros((k, 3))
-        n_child = np.zeros((k, 3))
+        f_child = n_child = None  # force and moment the child link exerts, in the child's frame
         for i in reversed(range(len(links))):
             link = links[i]
-            if i + 1 < len(links):
-                r_next, p_next = rots[i + 1], links[i + 1].origin_translation
-                f_next = np.einsum("kij,kj->ki", r_next, f_child)
-                n_next = np.einsum("kij,kj->ki", r_next, n_child) + _cross(p_next, f_next)
-            else:
-                f_next = n_next = np.zeros((k, 3))
-            f_child = forces[i] + f_next
-            n_child = moments[i] + n_next + _cross(link.com, forces[i])
-            tau[:, i] = n_child @ link.axis
+            f, n = forces[i], moments[i] + forces[i] @ _skew(link.com).T
+            if f_child is not None:
+                f_next = np.einsum("kij,kj->ki", rots[i + 1], f_child)
+                n = n + np.einsum("kij,kj->ki", rots[i + 1], n_child) + f_next @ _skew(links[i + 1].origin_translation).T
+                f = f + f_next
+            f_child, n_child = f, n
+            tau[:, i] = n @ link.axis
         return tau
 
 
@@ -138,9 +139,9 @@ def path_dynamics(
     dq: npt.NDArray[np.float64],
     ddq: npt.NDArray[np.float64],
 ) -> PathDynamics:
-    """m, c, g at path points from three inverse-dynamics calls (q, q', q'' are (K, n))."""
+    """m, c, g at path points from inverse dynamics at (q, 0, 0), (q, 0, q') and (q, q', q'')
+    (q, q', q'' are (K, n)), in one call on the three stacked."""
     zero = np.zeros_like(q)
-    g = dynamics.inverse_dynamics(q, zero, zero)
-    m = dynamics.inverse_dynamics(q, zero, dq) - g
-    c = dynamics.inverse_dynamics(q, dq, ddq) - g
-    return PathDynamics(s=np.asarray(s, float), m=m, c=c, g=g)
+    g, m, c = np.split(dynamics.inverse_dynamics(np.tile(q, (3, 1)), np.concatenate([zero, zero, dq]),
+                                                 np.concatenate([zero, dq, ddq])), 3)
+    return PathDynamics(s=np.asarray(s, float), m=m - g, c=c - g, g=g)

@@ -21,6 +21,7 @@ from workbench.kinematics import PlanarArm, inverse_kinematics
 from workbench.robot import RobotModel
 
 DENSE_SAMPLES = 2001
+POLYLINE_POINTS = 2001  # of the curve, for the distance of a point from it
 
 
 class PathError(ValueError):
@@ -61,19 +62,34 @@ class CartesianPath:
         return self.spline(u)
 
     @cached_property
-    def _dense(self) -> tuple[np.ndarray, cKDTree]:
-        pose = self(np.linspace(0.0, 1.0, 20001))
+    def _polyline(self) -> tuple[np.ndarray, cKDTree]:
+        pose = self(np.linspace(0.0, 1.0, POLYLINE_POINTS))
         return pose, cKDTree(pose[:, :2])
 
     def nearest(self, xz: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
         """Distance (K,) from points (K, 2) to the curve and the curve's pose (K, 3) there.
 
-        Against 20001 points of the curve (spacing well under a millimetre for
-        paths of a few metres); the search tree is built once per curve.
+        Against a polyline of ``POLYLINE_POINTS`` points of the curve (chords of a few
+        millimetres, which stray from the curve by well under a micrometre): the
+        nearest vertex from a search tree built once per curve, then the nearest
+        point on the two chords beside it.
         """
-        pose, tree = self._dense
-        dist, idx = tree.query(xz)
-        return dist, pose[idx]
+        pose, tree = self._polyline
+        xz = np.asarray(xz, float)
+        _, idx = tree.query(xz)
+        best_dist, best_pose = None, None
+        for first in (np.maximum(idx - 1, 0), np.minimum(idx, len(pose) - 2)):
+            a, b = pose[first], pose[first + 1]
+            chord = b[:, :2] - a[:, :2]
+            along = np.einsum("kj,kj->k", xz - a[:, :2], chord) / np.maximum(np.einsum("kj,kj->k", chord, chord), 1e-300)
+            on = a + np.clip(along, 0.0, 1.0)[:, None] * (b - a)
+            dist = np.linalg.norm(xz - on[:, :2], axis=1)
+            if best_dist is None:
+                best_dist, best_pose = dist, on
+            else:
+                closer = dist < best_dist
+                best_dist, best_pose = np.where(closer, dist, best_dist), np.where(closer[:, None], on, best_pose)
+        return best_dist, best_pose
 
     def segment_of(self, s: float) -> int:
         """Index k of the waypoint segment k → k+1 that contains s."""
