@@ -311,9 +311,10 @@ def test_stencil_rows_are_the_problem_rows(standing):
     assert rows.slack(x) == pytest.approx(rows.rhs - dense @ x, rel=1e-12, abs=1e-12)
     v = rng.uniform(0.0, 1.0, len(rows.rhs))
     signed, absolute = rows.rmatvec_pair(v)
-    assert rows.rmatvec(v) == pytest.approx(dense.T @ v, rel=1e-12, abs=1e-12)
-    assert signed == pytest.approx(dense.T @ v, rel=1e-12, abs=1e-12)
-    assert absolute == pytest.approx(np.abs(dense).T @ v, rel=1e-12, abs=1e-12)
+    size = np.abs(dense).T @ v  # Aᵀv cancels: its rounding is relative to the sizes of its terms
+    assert np.all(np.abs(rows.rmatvec(v) - dense.T @ v) <= 1e-13 * size)
+    assert np.all(np.abs(signed - dense.T @ v) <= 1e-13 * size)
+    assert absolute == pytest.approx(size, rel=1e-12, abs=1e-12)
     gram = dense.T @ (v[:, None] * dense)
     band = rows.gram(v)
     assert rows.width == 3 and band.shape == (3, m)
