@@ -230,6 +230,20 @@ def test_the_analysis_process_is_stopped_while_paused_and_a_call_or_the_timeout_
         planner.close()
 
 
+def test_dragging_stops_the_analysis_process_and_the_full_plan_after_release_resumes_it(make_workbench, lift_request):
+    wb = make_workbench(lift_request.updated(grid=300, jerk=False))
+    pid = wb._analysis_planner._pid  # the process that computed the first plan's analyses
+    x, z, _ = lift_request.waypoints[1]
+    wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "start")
+    wb.drag_waypoint(1, task_to_world([[x + 0.01, z, 0]])[0], "update")
+    assert process_state(pid) == "T"
+    assert wb.wait_idle(TIMEOUT) and wb.view.preview and process_state(pid) == "T"  # previews plan alone
+    wb.drag_waypoint(1, task_to_world([[x + 0.02, z, 0]])[0], "end")
+    assert wb.wait_idle(TIMEOUT) and not wb.view.preview
+    assert process_state(pid) != "T" and wb.wait_analysis(TIMEOUT)
+    assert wb.front.complete and wb.front.request.waypoints[1][0] == pytest.approx(x + 0.02)
+
+
 # -- the jerk tab --------------------------------------------------------------------------
 
 
