@@ -47,6 +47,7 @@ solved by a Schur complement); a lower bound t* > 0 proves infeasibility.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, replace
 
@@ -57,6 +58,16 @@ from scipy.linalg.lapack import dpbtrf, dpbtrs
 
 from workbench.limits import MidpointRows
 from workbench.planner.problem import JerkModel, PlanningProblem, SolveResult
+
+try:
+    from workbench.planner import _ipm
+except ImportError:  # not built (installed without a C compiler): phase 2 runs in numpy
+    _ipm = None
+
+# Phase 2 in C (:mod:`workbench.planner._ipm`, the same iterations as :func:`_interior_point`), or None
+# for the numpy iterations: None if the extension is not built or WORKBENCH_KERNEL=numpy. Set it to
+# None to force numpy (the tests and the benchmark compare both in one process).
+KERNEL = None if os.environ.get("WORKBENCH_KERNEL", "").strip().lower() == "numpy" else _ipm
 
 GAP_TOL = 1e-8  # "optimal": (bound on) f(x) − f* below this × |f|
 INACCURATE_TOL = 1e-5  # the same for "inaccurate", when the iterations stall
@@ -287,6 +298,59 @@ class _Rows:
                 # Row (j, p) adds d·coef_p·coef_q to entry (col_q, col_p), i.e. band[q−p, col_p].
                 full[q - p, i + p : i + p + n_p] += row
         return full[:, 2 : self.n + 1]
+
+
+@dataclass(frozen=True)
+class _FlatRows:
+    """The rows of a :class:`_Rows`, in the same order, one stencil per row: the compiled kernel's form.
+
+    Row r is ``Σ_w coef[r, w] · x[first[r] + w]`` (w < 3), x (m,) read as zero outside 0 … m−1;
+    the box rows x/x̄ ≤ 1 and −x ≤ 0 are stencils with one entry, the −A side of a two-sided
+    block carries the negated coefficients.
+
+    Attributes:
+        first: (K,) int64 x-index of stencil entry 0, in −2 … m−1.
+        coef: (K, 3) coefficients per unit x (column 2 zero when ``width`` is 2).
+        rhs: (K,) right sides c.
+        width: stencil entries in use, 2 or 3 (= rows of the Newton band, as ``_Rows.width``).
+    """
+
+    first: npt.NDArray[np.int64]
+    coef: npt.NDArray[np.float64]
+    rhs: npt.NDArray[np.float64]
+    width: int
+
+    @classmethod
+    def of(cls, rows: _Rows) -> _FlatRows:
+        m, k = rows.n - 1, len(rows.rhs)
+        first = np.empty(k, np.int64)
+        coef = np.zeros((k, 3))
+        first[:m] = first[m : 2 * m] = np.arange(m)
+        coef[:m, 0] = rows.inv_cap
+        coef[m : 2 * m, 0] = -1.0
+        for blk in rows.blocks:
+            n_w, n_j, n_p = blk.coef.shape
+            if n_w > 3:
+                raise ValueError(f"stencil of {n_w} entries: the kernel takes at most 3")
+            # Entry w of position p is on grid index first + p + w, i.e. x-index first + p + w − 1.
+            start = np.broadcast_to(blk.first - 1 + np.arange(n_p), (n_j, n_p))
+            stencil = blk.coef.transpose(1, 2, 0)  # (J, P, W)
+            if blk.keep is not None:
+                start, stencil = start[blk.keep], stencil[blk.keep]
+            else:
+                start, stencil = start.ravel(), stencil.reshape(-1, n_w)
+            o, size = blk.offset, blk.size
+            for side in range(blk.sides):
+                rows_ = slice(o + side * size, o + (side + 1) * size)
+                first[rows_] = start
+                coef[rows_, :n_w] = -stencil if side else stencil
+        return cls(first, coef, rows.rhs, rows.width)
+
+    def ax(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """A x (K,) from the flat rows (numpy; what the kernel computes, for the tests)."""
+        padded = np.zeros(len(x) + 4)  # x-indices −2 … m+1
+        padded[2:-2] = x
+        return sum(self.coef[:, w] * padded[self.first + 2 + w] for w in range(3))
 
 
 @dataclass(frozen=True)
@@ -663,6 +727,73 @@ def _interior_point(obj: _Objective, rows: _Rows, cap: np.ndarray, x: np.ndarray
     return x, "inaccurate" if close else "failed", steps, _accuracy(rel_gap, rel_dual_gap, rel_resid)
 
 
+_KERNEL_STATUS = ("optimal", "inaccurate", "failed")  # the kernel's status codes 0, 1, 2
+
+
+def _checked(a, dtype, shape: tuple[int, ...], name: str) -> np.ndarray:
+    """``a`` as a C-contiguous array of ``dtype`` (a copy only if needed), else ValueError if not of ``shape``."""
+    out = np.ascontiguousarray(a, dtype=dtype)
+    if out.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {out.shape}")
+    return out
+
+
+def _interior_point_kernel(obj: _Objective, rows: _Rows, cap: np.ndarray, x: np.ndarray, warm: bool):
+    """:func:`_interior_point` in the compiled kernel (:data:`KERNEL`): the same iterations and result.
+
+    Every array is converted to C-contiguous float64 (int64) and its shape and the row
+    indices are checked here; the kernel checks lengths and indices again before it runs,
+    and releases the GIL while it iterates. A non-finite Newton matrix raises ValueError,
+    as :func:`_factor` does in numpy.
+    """
+    flat = _FlatRows.of(rows)
+    n, k = rows.n, len(rows.rhs)
+    m, n_joint = n - 1, obj.u0.shape[0]
+    first = _checked(flat.first, np.int64, (k,), "first")
+    if k and (first.min() < -2 or first.max() > m - 1):
+        raise ValueError("row stencils reach beyond x-indices −2 … m+1")
+    coef = _checked(flat.coef, np.float64, (k, 3), "coef")
+    if flat.width not in (2, 3) or (flat.width == 2 and coef[:, 2].any()):
+        raise ValueError(f"width {flat.width}: expected 3, or 2 with no third coefficient")
+    out = np.array(x, dtype=np.float64, order="C")  # the kernel overwrites it with the final x
+    if out.shape != (m,):
+        raise ValueError(f"x: expected shape ({m},), got {out.shape}")
+    code, steps, rel_gap, rel_dual_gap, rel_resid = KERNEL.interior_point(
+        first,
+        coef,
+        _checked(flat.rhs, np.float64, (k,), "rhs"),
+        flat.width,
+        _checked(obj.ds, np.float64, (n,), "ds"),
+        _checked(obj.du, np.float64, (2, n_joint, n), "du"),
+        _checked(obj.u0, np.float64, (n_joint, n), "u0"),
+        float(obj.eta),
+        float(obj.beta),
+        _checked(cap, np.float64, (m,), "cap"),
+        out,
+        gap_tol=GAP_TOL,
+        inaccurate_tol=INACCURATE_TOL,
+        max_iter=MAX_ITER,
+        step_to_boundary=STEP_TO_BOUNDARY,
+        armijo=ARMIJO,
+        mu_start=MU_WARM if warm else MU_COLD,
+        balance=BALANCE,
+        resid_tol=RESID_TOL,
+    )
+    if code == 3:
+        raise ValueError("array must not contain infs or NaNs")  # as _factor (cholesky_banded) in numpy
+    return out, _KERNEL_STATUS[code], steps, _accuracy(rel_gap, rel_dual_gap, rel_resid)
+
+
+def _phase_two(obj: _Objective, rows: _Rows, cap: np.ndarray, x: np.ndarray, warm: bool):
+    """:func:`_interior_point` by the compiled kernel if there is one, else in numpy.
+
+    Returns its (x, status, Newton steps, accuracy note) and which implementation ran.
+    """
+    if KERNEL is not None and rows.n >= 2:
+        return (*_interior_point_kernel(obj, rows, cap, x, warm), "C kernel")
+    return (*_interior_point(obj, rows, cap, x, warm), "numpy")
+
+
 def _accuracy(rel_gap: float, rel_dual_gap: float, rel_resid: float) -> str:
     return (
         f"bound on relative suboptimality {rel_gap:.1e}, duality gap {rel_dual_gap:.1e}, dual residual {rel_resid:.1e}"
@@ -713,9 +844,9 @@ def solve(
     x0, rows, steps, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
     if x0 is None:
         return SolveResult(None, "infeasible" if infeasible else "failed", steps, time.perf_counter() - start, note)
-    x, status, more, accuracy = _interior_point(obj, rows, cap, x0, warm_start is not None)
+    x, status, more, accuracy, kernel = _phase_two(obj, rows, cap, x0, warm_start is not None)
     steps += more
-    message = f"{status} after {steps} Newton steps: {accuracy}" + (f" ({note})" if note else "")
+    message = f"{status} after {steps} Newton steps ({kernel}): {accuracy}" + (f" ({note})" if note else "")
     b = None
     if status in ("optimal", "inaccurate"):
         b = beta * np.concatenate([[0.0], np.maximum(x, 0.0), [0.0]])
