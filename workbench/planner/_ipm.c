@@ -2,38 +2,49 @@
  * Phase 2 of workbench.planner.banded_backend in C: the primal–dual Mehrotra
  * interior-point iterations of ``_interior_point``, step for step.
  *
- * Same algorithm, same stopping rules and the same order of operations as the
- * numpy code (iterates equal up to rounding): sums over rows use numpy's pairwise
- * summation, the band Cholesky and the triangular solves follow LAPACK's
- * dpbtf2/dtbsv, max/min propagate NaN like numpy's, max(a, b)/min(a, b) of scalars
- * behave like Python's. Only the summation order inside Aᵀv and Aᵀ diag(d) A
- * differs (rows here are flat, one stencil per row, instead of blocks of ± rows).
+ * Same algorithm, same stopping rules and classification, the same formulas in
+ * the same order as the numpy code, so the iterates are equal up to rounding:
+ * the band Cholesky follows LAPACK's dpbtf2 and the solves dtbsv, max and min
+ * propagate NaN like numpy's, max(a, b)/min(a, b) of scalars behave like Python's,
+ * sums over rows are pairwise like numpy's. What differs is how the work is laid
+ * out (rounding only):
  *
- * The rows are flat (see ``_FlatRows`` in banded_backend.py): row r is
- * ``Σ_w coef[r, w] · x[first[r] + w]`` for w < width, x zero outside 0 … m−1
- * (x-indices −2 … m+1 are stored padded, so a stencil may hang over either end
+ * - the rows are flat, one stencil per row (``_FlatRows`` in banded_backend.py),
+ *   so Aᵀv sums the ±A rows of a two-sided block separately;
+ * - the triangular solves multiply by the reciprocal pivots (they are a chain of
+ *   dependent operations, and a division is slow);
+ * - each pass over the K rows does all the per-row work of one stage of the
+ *   numpy step (e.g. A dx, the step ratios and their max, min and sums), instead
+ *   of one numpy call per operation: the K-vectors are read once per stage;
+ * - Σ log s is formed from the exponents and the product of the mantissas of s
+ *   (one log per 128 rows instead of one per row).
+ *
+ * Row r is ``Σ_w coef[r, w] · x[first[r] + w]``, x zero outside 0 … m−1 (x is
+ * stored padded over x-indices −2 … m+1, so a stencil may hang over either end
  * with zero coefficients). Arrays are C-contiguous float64 (int64 for ``first``),
- * checked by the Python glue; this file checks the byte lengths and every index
- * again before it touches memory, then releases the GIL for the iterations.
+ * prepared and checked by the Python glue; this file checks the byte lengths and
+ * every index again before it touches memory, then releases the GIL.
  */
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 /* Constants of the numpy code that are not module settings (see _factor and the line search). */
-#define FACTOR_TRIES 6      /* factorisations tried, the first without a ridge */
-#define RIDGE_GROWTH 100.0  /* the ridge grows by this factor per retry ... */
-#define RIDGE_FIRST 1e-14   /* ... starting from this × max |diagonal| */
-#define ALPHA_MIN 1e-10     /* the line search gives up below this step */
+#define FACTOR_TRIES 6       /* factorisations tried, the first without a ridge */
+#define RIDGE_GROWTH 100.0   /* the ridge grows by this factor per retry ... */
+#define RIDGE_FIRST 1e-14    /* ... starting from this × max |diagonal| */
+#define ALPHA_MIN 1e-10      /* the line search gives up below this step */
 #define MERIT_ROUNDING 1e-14 /* a merit change within this × |merit| is accepted */
-#define CLIP_BAND 1e10      /* every λ·s stays within this factor of their mean */
-#define PAD 2               /* padding of x on each side (stencils reach x-index −2 … m+1) */
-#define PW_BLOCK 128        /* numpy's pairwise-summation block */
+#define CLIP_BAND 1e10       /* every λ·s stays within this factor of their mean */
+
+#define PAD 2    /* padding of x on each side (stencils reach x-index −2 … m+1) */
+#define TILE 128 /* rows per partial sum (numpy's pairwise-summation block) */
 
 /* Status codes returned to Python. */
 enum { OPTIMAL = 0, INACCURATE = 1, FAILED = 2, NONFINITE = 3 };
@@ -46,33 +57,33 @@ typedef struct {
 
 /* The rows A x ≤ c, flat. */
 typedef struct {
-    Py_ssize_t m, k;        /* unknowns, rows */
-    int width;              /* stencil entries used per row = rows of the Gram band (2 or 3) */
-    const Py_ssize_t *at;   /* (k,) padded index of entry 0: first + PAD, in 0 … m+1 */
-    const double *coef;     /* (k, 3) coefficients per unit x */
-    const double *rhs;      /* (k,) right sides c */
+    Py_ssize_t m, k;      /* unknowns, rows */
+    int width;            /* rows of the Newton band (2 or 3; coefficient 2 is zero for 2) */
+    const int32_t *at;    /* (k,) padded index of entry 0 (first + PAD), in 0 … m+1 */
+    const double *coef;   /* (k, 3) coefficients per unit x */
+    const double *rhs;    /* (k,) right sides c */
 } Rows;
 
 /* f(x) = Σₙ 2Δsⁿ hₙ / rₙ (see _Objective). */
 typedef struct {
-    Py_ssize_t n, nj;       /* segments N, joints */
-    const double *ds;       /* (N,) segment lengths */
-    const double *du;       /* (2, nj, N) ∂u/∂(bⁿ, bⁿ⁺¹) */
-    const double *u0;       /* (nj, N) constant part of u */
+    Py_ssize_t n, nj;     /* segments N, joints */
+    const double *ds;     /* (N,) segment lengths */
+    const double *du;     /* (2, nj, N) ∂u/∂(bⁿ, bⁿ⁺¹) */
+    const double *u0;     /* (nj, N) constant part of u */
     double eta, beta;
 } Objective;
 
 /* Per-segment quantities at one x (see _Point). */
 typedef struct {
-    double *b, *root;       /* (N+1,) b = β·[0, x, 0] and √b */
-    double *inv_r, *h;      /* (N,) 1/(√bⁿ + √bⁿ⁺¹) and η₁ + (1−η₁)‖uⁿ‖² */
-    double *u;              /* (nj, N) */
+    double *b, *root;     /* (N+1,) b = β·[0, x, 0] and √b */
+    double *inv_r, *h;    /* (N,) 1/(√bⁿ + √bⁿ⁺¹) and η₁ + (1−η₁)‖uⁿ‖² */
+    double *u;            /* (nj, N) */
     double f;
 } Point;
 
 /* ---- reductions ---------------------------------------------------------------------------- */
 
-/* numpy's pairwise summation (pairwise_sum in loops_utils.h) of the terms TERM(i), i < n. */
+/* numpy's pairwise summation (pairwise_sum in numpy's loops_utils.h) of a[i], or of a[i]·b[i]. */
 #define PAIRWISE(name, TERM)                                                                 \
     static double name(const double *a, const double *b, Py_ssize_t n)                      \
     {                                                                                        \
@@ -82,7 +93,7 @@ typedef struct {
             for (Py_ssize_t i = 0; i < n; i++) res += TERM(i);                               \
             return res;                                                                      \
         }                                                                                    \
-        if (n <= PW_BLOCK) {                                                                 \
+        if (n <= TILE) {                                                                     \
             double r[8];                                                                     \
             Py_ssize_t i;                                                                    \
             for (int j = 0; j < 8; j++) r[j] = TERM(j);                                      \
@@ -104,34 +115,55 @@ PAIRWISE(pw_dot, TERM_DOT)
 
 static double pw_sum(const double *a, Py_ssize_t n) { return pw_sum_(a, NULL, n); }
 
-/* np.max, np.min, np.max(np.abs(·)) of n ≥ 1 entries: NaN if any entry is NaN. Four running
- * extremes, so that the comparisons do not wait on each other. */
-#define EXTREME(name, BETTER, F)                                                    \
-    static double name(const double *restrict a, Py_ssize_t n)                     \
-    {                                                                               \
-        double r[4] = {F(a[0]), F(a[0]), F(a[0]), F(a[0])};                        \
-        int nan = 0;                                                                \
-        Py_ssize_t i = 0;                                                           \
-        for (; i + 4 <= n; i += 4)                                                  \
-            for (int j = 0; j < 4; j++) {                                           \
-                const double v = F(a[i + j]);                                       \
-                r[j] = v BETTER r[j] ? v : r[j];                                    \
-                nan |= v != v;                                                      \
-            }                                                                       \
-        for (; i < n; i++) {                                                        \
-            const double v = F(a[i]);                                               \
-            r[0] = v BETTER r[0] ? v : r[0];                                        \
-            nan |= v != v;                                                          \
-        }                                                                           \
-        if (nan) return NAN;                                                        \
-        for (int j = 1; j < 4; j++) r[0] = r[j] BETTER r[0] ? r[j] : r[0];          \
-        return r[0];                                                                \
-    }
+/* Sums over the rows formed in a pass: the terms of each tile of TILE rows are summed (numpy's
+ * leaf of 8 running sums), the tiles' sums pairwise at the end, as numpy's pairwise sum does. */
+typedef struct {
+    double *tiles; /* one partial sum per tile */
+    Py_ssize_t count;
+} Sum;
 
-#define SAME(v) (v)
-EXTREME(np_max, >, SAME)
-EXTREME(np_min, <, SAME)
-EXTREME(np_max_abs, >, fabs)
+static void sum_tile(Sum *sum, const double *terms, int n) { sum->tiles[sum->count++] = pw_sum(terms, n); }
+static double sum_total(const Sum *sum) { return pw_sum(sum->tiles, sum->count); }
+
+/* Running min and max of the values of a pass, NaN if any is NaN (as np.min, np.max). */
+typedef struct {
+    double lo, hi;
+    int nan;
+} Range;
+
+static const Range RANGE_EMPTY = {INFINITY, -INFINITY, 0};
+
+static inline void range_add(Range *r, double v)
+{
+    r->lo = v < r->lo ? v : r->lo;
+    r->hi = v > r->hi ? v : r->hi;
+    r->nan |= v != v;
+}
+
+static inline void range_merge(Range *r, const Range *other)
+{
+    r->lo = other->lo < r->lo ? other->lo : r->lo;
+    r->hi = other->hi > r->hi ? other->hi : r->hi;
+    r->nan |= other->nan;
+}
+
+static double range_min(const Range *r) { return r->nan ? NAN : r->lo; }
+static double range_max(const Range *r) { return r->nan ? NAN : r->hi; }
+
+/* np.max and np.max(np.abs(·)) of an m-vector (n ≥ 1). */
+static double np_max(const double *a, Py_ssize_t n)
+{
+    Range r = RANGE_EMPTY;
+    for (Py_ssize_t i = 0; i < n; i++) range_add(&r, a[i]);
+    return range_max(&r);
+}
+
+static double np_max_abs(const double *a, Py_ssize_t n)
+{
+    Range r = RANGE_EMPTY;
+    for (Py_ssize_t i = 0; i < n; i++) range_add(&r, fabs(a[i]));
+    return range_max(&r);
+}
 
 /* Python's max(a, b) and min(a, b): the first unless the second is strictly larger (smaller). */
 static double py_max(double a, double b) { return b > a ? b : a; }
@@ -141,124 +173,116 @@ static double py_min(double a, double b) { return b < a ? b : a; }
 static double np_maximum(double a, double b) { return (a >= b || a != a) ? a : b; }
 static double np_minimum(double a, double b) { return (a <= b || a != a) ? a : b; }
 
+/* Σ log s as exponents and mantissas: for s = 2^e·μ, μ ∈ [1, 2), Σ log s = ln 2·Σe + log Πμ. The
+ * product of a tile's mantissas is below 2^TILE; it is renormalised (frexp) once per tile. Its
+ * rounding, a few ulp per tile, is below that of summing the logs. */
+typedef struct {
+    int64_t e;    /* Σ of the exponents */
+    double p;     /* product of the mantissas, renormalised into [0.5, 1) */
+    double extra; /* Σ log s of the tiles with subnormal or infinite entries, summed directly */
+} LogSum;
+
+static const LogSum LOG_SUM_EMPTY = {1, 0.5, 0.0}; /* 2¹ · 0.5 = 1 */
+
+/* Add the logs of n ≤ TILE entries, all positive; fast if all are normal and finite. */
+static void log_sum_tile(LogSum *acc, const double *s, int n, int normal)
+{
+    if (!normal) {
+        double logs[TILE];
+        for (int i = 0; i < n; i++) logs[i] = log(s[i]);
+        acc->extra += pw_sum(logs, n);
+        return;
+    }
+    const uint64_t mantissa = (UINT64_C(1) << 52) - 1, one = UINT64_C(1023) << 52;
+    double prod[4] = {1.0, 1.0, 1.0, 1.0};
+    int64_t e = 0;
+    for (int i = 0; i < n; i++) {
+        uint64_t bits;
+        double mu;
+        memcpy(&bits, s + i, sizeof bits);
+        e += (int64_t)(bits >> 52) - 1023;
+        bits = (bits & mantissa) | one;
+        memcpy(&mu, &bits, sizeof mu);
+        prod[i % 4] *= mu;
+    }
+    int ex;
+    const double p = frexp((prod[0] * prod[1]) * (prod[2] * prod[3]), &ex);
+    e += ex;
+    acc->p = frexp(acc->p * p, &ex);
+    acc->e += e + ex;
+}
+
+static double log_sum_total(const LogSum *acc)
+{
+    /* ln 2 split so that e·LN2_HI is exact (as in fdlibm's log). */
+    const double LN2_HI = 6.93147180369123816490e-01, LN2_LO = 1.90821492927058770002e-10;
+    const double e = (double)acc->e;
+    return e * LN2_HI + (e * LN2_LO + log(acc->p)) + acc->extra;
+}
+
 /* ---- the rows ------------------------------------------------------------------------------ */
 
-/* A x (k,) into out, for x padded (m + 2·PAD,). */
-static void rows_ax(const Rows *rows, const double *xp, double *out)
+/* Row r of A times the padded x, for stencils of w entries. */
+static inline double row_dot(const Rows *rows, Py_ssize_t r, const double *xp, int w)
 {
-    const int w = rows->width;
-    for (Py_ssize_t r = 0; r < rows->k; r++) {
-        const double *c = rows->coef + 3 * r;
-        const double *x = xp + rows->at[r];
-        double t = c[0] * x[0];
-        t += c[1] * x[1];
-        if (w == 3) t += c[2] * x[2];
-        out[r] = t;
+    const double *c = rows->coef + 3 * r, *x = xp + rows->at[r];
+    double t = c[0] * x[0];
+    t += c[1] * x[1];
+    if (w == 3) t += c[2] * x[2];
+    return t;
+}
+
+/* Row r's coefficients, loaded once (stores into the accumulators could alias them otherwise). */
+typedef struct {
+    double c0, c1, c2;
+} Stencil;
+
+static inline Stencil stencil(const Rows *rows, Py_ssize_t r, int w)
+{
+    const double *c = rows->coef + 3 * r;
+    const Stencil st = {c[0], c[1], w == 3 ? c[2] : 0.0};
+    return st;
+}
+
+/* Products Aᵀv and Aᵀ D A add each row's terms into one accumulator per stencil entry (per pair of
+ * entries for the band), indexed by the row's padded start: consecutive rows of a block run along
+ * the positions, so their adds go to different entries and need not wait for each other. Column
+ * c (padded) of entry w is accumulator w at c − w. Accumulators are (m + 2·PAD,) each. */
+static inline void scatter(double *restrict acc, Py_ssize_t len, Py_ssize_t j, Stencil c, double v, int w)
+{
+    acc[j] += c.c0 * v;
+    acc[len + j] += c.c1 * v;
+    if (w == 3) acc[2 * len + j] += c.c2 * v;
+}
+
+/* Aᵀv (m,) from the three accumulators of ``scatter`` (the third zero for w = 2). */
+static void gather(const double *acc, Py_ssize_t len, Py_ssize_t m, double *out)
+{
+    for (Py_ssize_t j = 0; j < m; j++) out[j] = acc[j + PAD] + acc[len + j + PAD - 1] + acc[2 * len + j + PAD - 2];
+}
+
+/* Entries (p, q) of a row add d·c_p·c_q to M[col_q, col_p]: band row q − p at the column of entry p.
+ * Six accumulators: (0,0), (1,1), (2,2), (0,1), (1,2), (0,2). */
+static inline void scatter_gram(double *restrict acc, Py_ssize_t len, Py_ssize_t j, Stencil c, double d, int w)
+{
+    acc[j] += (c.c0 * c.c0) * d;
+    acc[len + j] += (c.c1 * c.c1) * d;
+    acc[3 * len + j] += (c.c0 * c.c1) * d;
+    if (w == 3) {
+        acc[2 * len + j] += (c.c2 * c.c2) * d;
+        acc[4 * len + j] += (c.c1 * c.c2) * d;
+        acc[5 * len + j] += (c.c0 * c.c2) * d;
     }
 }
 
-/* c − A x (k,) into out, for x padded. */
-static void rows_slack(const Rows *rows, const double *xp, double *out)
+/* Aᵀ D A as a lower band (width, m), band[q·m + j] = M[j+q, j], from the accumulators of ``scatter_gram``. */
+static void gather_gram(const double *acc, Py_ssize_t len, Py_ssize_t m, int width, double *band)
 {
-    const int w = rows->width;
-    for (Py_ssize_t r = 0; r < rows->k; r++) {
-        const double *c = rows->coef + 3 * r;
-        const double *x = xp + rows->at[r];
-        double t = c[0] * x[0];
-        t += c[1] * x[1];
-        if (w == 3) t += c[2] * x[2];
-        out[r] = rows->rhs[r] - t;
-    }
-}
-
-/* Aᵀv, |A|ᵀv and Aᵀ diag(d) A add each row's terms into one accumulator per stencil entry (per
- * pair of entries for the Gram band), indexed by the row's padded start: consecutive rows of a
- * block run along the positions, so their adds go to different entries and need not wait on each
- * other. Column c (padded) of entry w is then accumulator w at c − w. acc is (6, m + 2·PAD) work. */
-
-/* Aᵀ v (m,) into out. */
-static void rows_rmatvec(const Rows *rows, const double *restrict v, double *restrict acc, double *restrict out)
-{
-    const Py_ssize_t len = rows->m + 2 * PAD, *restrict at = rows->at;
-    const double *restrict coef = rows->coef;
-    double *restrict a0 = acc, *restrict a1 = acc + len, *restrict a2 = acc + 2 * len;
-    memset(acc, 0, (size_t)(3 * len) * sizeof(double));
-    if (rows->width == 3)
-        for (Py_ssize_t r = 0; r < rows->k; r++) {
-            const double *c = coef + 3 * r;
-            a0[at[r]] += c[0] * v[r];
-            a1[at[r]] += c[1] * v[r];
-            a2[at[r]] += c[2] * v[r];
-        }
-    else
-        for (Py_ssize_t r = 0; r < rows->k; r++) {
-            const double *c = coef + 3 * r;
-            a0[at[r]] += c[0] * v[r];
-            a1[at[r]] += c[1] * v[r];
-        }
-    for (Py_ssize_t j = 0; j < rows->m; j++) out[j] = a0[j + PAD] + a1[j + PAD - 1] + a2[j + PAD - 2];
-}
-
-/* (Aᵀ v, |A|ᵀ v), each (m,). */
-static void rows_rmatvec_pair(const Rows *rows, const double *restrict v, double *restrict acc,
-                              double *restrict out, double *restrict out_abs)
-{
-    const Py_ssize_t len = rows->m + 2 * PAD, *restrict at = rows->at;
-    const double *restrict coef = rows->coef;
-    double *restrict a0 = acc, *restrict a1 = acc + len, *restrict a2 = acc + 2 * len;
-    double *restrict b0 = acc + 3 * len, *restrict b1 = acc + 4 * len, *restrict b2 = acc + 5 * len;
-    memset(acc, 0, (size_t)(6 * len) * sizeof(double));
-    for (Py_ssize_t r = 0; r < rows->k; r++) {
-        const double *c = coef + 3 * r;
-        const Py_ssize_t j = at[r];
-        a0[j] += c[0] * v[r];
-        a1[j] += c[1] * v[r];
-        b0[j] += fabs(c[0]) * v[r];
-        b1[j] += fabs(c[1]) * v[r];
-        if (rows->width == 3) {
-            a2[j] += c[2] * v[r];
-            b2[j] += fabs(c[2]) * v[r];
-        }
-    }
-    for (Py_ssize_t j = 0; j < rows->m; j++) {
-        out[j] = a0[j + PAD] + a1[j + PAD - 1] + a2[j + PAD - 2];
-        out_abs[j] = b0[j + PAD] + b1[j + PAD - 1] + b2[j + PAD - 2];
-    }
-}
-
-/* Aᵀ diag(d) A as a lower band (width, m), band[q·m + j] = M[j+q, j]: entries (p, p+q) of a row
- * add d·c_p·c_{p+q} to M[col_{p+q}, col_p], band row q at the column of entry p. */
-static void rows_gram(const Rows *rows, const double *restrict d, double *restrict acc, double *restrict band)
-{
-    const Py_ssize_t m = rows->m, len = m + 2 * PAD, *restrict at = rows->at;
-    const double *restrict coef = rows->coef;
-    double *restrict s00 = acc, *restrict s11 = acc + len, *restrict s22 = acc + 2 * len;
-    double *restrict s01 = acc + 3 * len, *restrict s12 = acc + 4 * len, *restrict s02 = acc + 5 * len;
-    memset(acc, 0, (size_t)(6 * len) * sizeof(double));
-    if (rows->width == 3)
-        for (Py_ssize_t r = 0; r < rows->k; r++) {
-            const double *c = coef + 3 * r;
-            const Py_ssize_t j = at[r];
-            s00[j] += (c[0] * c[0]) * d[r];
-            s11[j] += (c[1] * c[1]) * d[r];
-            s22[j] += (c[2] * c[2]) * d[r];
-            s01[j] += (c[0] * c[1]) * d[r];
-            s12[j] += (c[1] * c[2]) * d[r];
-            s02[j] += (c[0] * c[2]) * d[r];
-        }
-    else
-        for (Py_ssize_t r = 0; r < rows->k; r++) {
-            const double *c = coef + 3 * r;
-            const Py_ssize_t j = at[r];
-            s00[j] += (c[0] * c[0]) * d[r];
-            s11[j] += (c[1] * c[1]) * d[r];
-            s01[j] += (c[0] * c[1]) * d[r];
-        }
     for (Py_ssize_t j = 0; j < m; j++) {
         const Py_ssize_t c = j + PAD;
-        band[j] = s00[c] + s11[c - 1] + s22[c - 2];
-        band[m + j] = s01[c] + s12[c - 1];
-        if (rows->width == 3) band[2 * m + j] = s02[c];
+        band[j] = acc[c] + acc[len + c - 1] + acc[2 * len + c - 2];
+        band[m + j] = acc[3 * len + c] + acc[4 * len + c - 1];
+        if (width == 3) band[2 * m + j] = acc[5 * len + c];
     }
 }
 
@@ -349,18 +373,20 @@ static void objective_derivatives(const Objective *obj, const Point *pt, double 
 
 /* ---- band Cholesky ------------------------------------------------------------------------- */
 
-/* In-place Cholesky factor L of the SPD lower band (w, m) (LAPACK dpbtf2, lower): 0, or the
- * 1-based column whose pivot is not positive (or NaN), as dpbtrf's info. */
-static Py_ssize_t band_cholesky(double *ab, Py_ssize_t m, int w)
+/* In-place Cholesky factor L of the SPD lower band (w, m) (LAPACK dpbtf2, lower), and the
+ * reciprocals of its diagonal (m,): 0, or the 1-based column whose pivot is not positive (or
+ * NaN), as dpbtrf's info. */
+static Py_ssize_t band_cholesky(double *ab, double *inv_diag, Py_ssize_t m, int w)
 {
     for (Py_ssize_t j = 0; j < m; j++) {
         double ajj = ab[j];
         if (!(ajj > 0.0)) return j + 1;
         ajj = sqrt(ajj);
         ab[j] = ajj;
+        const double inv = 1.0 / ajj;
+        inv_diag[j] = inv;
         Py_ssize_t kn = m - 1 - j < w - 1 ? m - 1 - j : w - 1;
         if (kn <= 0) continue;
-        const double inv = 1.0 / ajj;
         for (Py_ssize_t i = 1; i <= kn; i++) ab[i * m + j] *= inv;
         /* Rank-1 update of the trailing kn×kn block: M[j+1+p, j+1+q] −= L[j+1+p, j] L[j+1+q, j]. */
         for (Py_ssize_t q = 0; q < kn; q++) {
@@ -373,26 +399,26 @@ static Py_ssize_t band_cholesky(double *ab, Py_ssize_t m, int w)
     return 0;
 }
 
-/* x ← (L Lᵀ)⁻¹ x for the band factor L (LAPACK dpbtrs: dtbsv lower, then transposed). */
-static void band_solve(const double *ab, Py_ssize_t m, int w, double *x)
+/* x ← (L Lᵀ)⁻¹ x for the band factor L (LAPACK dpbtrs: dtbsv lower, then transposed), times the
+ * reciprocal pivots instead of dividing: the solves are a chain of dependent operations. */
+static void band_solve(const double *ab, const double *inv_diag, Py_ssize_t m, int w, double *x)
 {
     for (Py_ssize_t j = 0; j < m; j++) {
-        if (x[j] == 0.0) continue;
-        x[j] /= ab[j];
-        const double t = x[j];
+        const double t = x[j] * inv_diag[j];
+        x[j] = t;
         for (Py_ssize_t i = 1; i < w && j + i < m; i++) x[j + i] -= t * ab[i * m + j];
     }
     for (Py_ssize_t j = m - 1; j >= 0; j--) {
         double t = x[j];
         Py_ssize_t top = m - 1 - j < w - 1 ? m - 1 - j : w - 1;
         for (Py_ssize_t i = top; i >= 1; i--) t -= ab[i * m + j] * x[j + i];
-        x[j] = t / ab[j];
+        x[j] = t * inv_diag[j];
     }
 }
 
-/* Factor the band (w, m) into work, with a tiny ridge if it breaks down (as _factor):
+/* Factor the band (w, m) into work (and inv_diag), with a tiny ridge if it breaks down (as _factor):
  * OPTIMAL (0) on success, FAILED if it stays indefinite, NONFINITE for a non-finite entry. */
-static int factor(const double *band, double *work, Py_ssize_t m, int w)
+static int factor(const double *band, double *work, double *inv_diag, Py_ssize_t m, int w)
 {
     const Py_ssize_t total = (Py_ssize_t)w * m;
     for (Py_ssize_t i = 0; i < total; i++)
@@ -404,7 +430,7 @@ static int factor(const double *band, double *work, Py_ssize_t m, int w)
         memcpy(work, band, (size_t)total * sizeof(double));
         if (ridge != 0.0)
             for (Py_ssize_t j = 0; j < m; j++) work[j] += ridge;
-        if (band_cholesky(work, m, w) == 0) return OPTIMAL;
+        if (band_cholesky(work, inv_diag, m, w) == 0) return OPTIMAL;
         ridge = py_max(ridge * RIDGE_GROWTH, RIDGE_FIRST * big);
     }
     return FAILED;
@@ -430,15 +456,18 @@ typedef struct {
 /* Work arrays, one allocation. */
 typedef struct {
     double *block;
-    /* (k,) */
-    double *s, *s_new, *lam, *inv_s, *d, *a, *dl_aff, *rate, *target_s, *dl, *tmp_k;
+    /* (k,): slacks, trial slacks, λ, 1/s, D = λ/s, a_aff·dλ_aff, the corrector's target over s, dλ */
+    double *s, *s_new, *lam, *inv_s, *d, *corr, *target_s, *dl;
+    /* one partial sum per tile of rows, for two sums at a time */
+    double *tiles0, *tiles1;
     /* padded (m + 2·PAD,): the iterate, the trial point, the step (x-index 0 at [PAD]) */
     double *xp, *xp_new, *dxp;
-    double *acc; /* (6, m + 2·PAD) accumulators of the rows' products */
+    /* (12, m + 2·PAD): accumulators of Aᵀλ, |A|ᵀλ (3 each) and Aᵀ D A (6) */
+    double *acc;
     /* (m,) */
     double *g, *v, *a_lam, *abs_lam, *resid, *abs_resid, *range;
-    /* (width, m) bands: the Newton matrix and its factor; (2, m) Hessian of f */
-    double *band, *work, *hess;
+    /* (width, m) bands: the Newton matrix and its factor, (m,) the factor's reciprocal pivots, (2, m) ∇²f */
+    double *band, *work, *inv_diag, *hess;
     /* per segment */
     double *seg, *tmp_n;
     Point pt, pt_new;
@@ -446,18 +475,19 @@ typedef struct {
 
 static int work_alloc(Work *wk, Py_ssize_t m, Py_ssize_t k, Py_ssize_t n, Py_ssize_t nj, int w)
 {
-    const Py_ssize_t len = m + 2 * PAD;
+    const Py_ssize_t len = m + 2 * PAD, tiles = (k + TILE - 1) / TILE;
     const Py_ssize_t point = 2 * (n + 1) + 2 * n + nj * n;
-    const Py_ssize_t total = 11 * k + 9 * len + 7 * m + 2 * w * m + 2 * m + 6 * n + 2 * point;
+    const Py_ssize_t total = 8 * k + 2 * tiles + 15 * len + 8 * m + 2 * w * m + 2 * m + 6 * n + 2 * point;
     wk->block = calloc((size_t)total, sizeof(double));
     if (!wk->block) return -1;
     double *p = wk->block;
 #define TAKE(name, count) (wk->name = p, p += (count))
-    TAKE(s, k); TAKE(s_new, k); TAKE(lam, k); TAKE(inv_s, k); TAKE(d, k); TAKE(a, k);
-    TAKE(dl_aff, k); TAKE(rate, k); TAKE(target_s, k); TAKE(dl, k); TAKE(tmp_k, k);
-    TAKE(xp, len); TAKE(xp_new, len); TAKE(dxp, len); TAKE(acc, 6 * len);
+    TAKE(s, k); TAKE(s_new, k); TAKE(lam, k); TAKE(inv_s, k); TAKE(d, k); TAKE(corr, k);
+    TAKE(target_s, k); TAKE(dl, k);
+    TAKE(tiles0, tiles); TAKE(tiles1, tiles);
+    TAKE(xp, len); TAKE(xp_new, len); TAKE(dxp, len); TAKE(acc, 12 * len);
     TAKE(g, m); TAKE(v, m); TAKE(a_lam, m); TAKE(abs_lam, m); TAKE(resid, m); TAKE(abs_resid, m); TAKE(range, m);
-    TAKE(band, w * m); TAKE(work, w * m); TAKE(hess, 2 * m);
+    TAKE(band, w * m); TAKE(work, w * m); TAKE(inv_diag, m); TAKE(hess, 2 * m);
     TAKE(seg, 5 * n); TAKE(tmp_n, n);
     TAKE(pt.b, n + 1); TAKE(pt.root, n + 1); TAKE(pt.inv_r, n); TAKE(pt.h, n); TAKE(pt.u, nj * n);
     TAKE(pt_new.b, n + 1); TAKE(pt_new.root, n + 1); TAKE(pt_new.inv_r, n); TAKE(pt_new.h, n);
@@ -466,18 +496,168 @@ static int work_alloc(Work *wk, Py_ssize_t m, Py_ssize_t k, Py_ssize_t n, Py_ssi
     return 0;
 }
 
-static double log_sum(const double *s, double *tmp, Py_ssize_t k)
+/* The passes over the rows. Each does the per-row work of one stage of the numpy step, in the
+ * numpy formulas (named in the comments), with its sums, mins and maxes on the way. */
+
+/* Slacks s = c − A x at the padded x into s_out: returns their min and, in *log_sum, Σ log s
+ * (meaningful when the min is positive). numpy: s = rows.slack(x); s.min(); np.log(s).sum(). */
+static double pass_slack(const Rows *rows, const double *xp, double *s_out, double *log_sum)
 {
-    for (Py_ssize_t r = 0; r < k; r++) tmp[r] = log(s[r]);
-    return pw_sum(tmp, k);
+    const int w = rows->width;
+    Range all = RANGE_EMPTY;
+    LogSum logs = LOG_SUM_EMPTY;
+    for (Py_ssize_t r0 = 0; r0 < rows->k; r0 += TILE) {
+        const int n = (int)(rows->k - r0 < TILE ? rows->k - r0 : TILE);
+        Range tile = RANGE_EMPTY;
+        for (int i = 0; i < n; i++) {
+            const double s = rows->rhs[r0 + i] - row_dot(rows, r0 + i, xp, w);
+            s_out[r0 + i] = s;
+            range_add(&tile, s);
+        }
+        if (!tile.nan && tile.lo > 0) log_sum_tile(&logs, s_out + r0, n, tile.lo >= DBL_MIN && tile.hi <= DBL_MAX);
+        range_merge(&all, &tile);
+    }
+    *log_sum = log_sum_total(&logs);
+    return range_min(&all);
 }
 
-/* The stopping quantities at the current iterate (the top of _interior_point's loop); returns the bound. */
+/* Aᵀ v (m,) into out. */
+static void rows_rmatvec(const Rows *rows, const double *v, double *acc, double *out)
+{
+    const int w = rows->width;
+    const Py_ssize_t len = rows->m + 2 * PAD;
+    memset(acc, 0, (size_t)(3 * len) * sizeof(double));
+    for (Py_ssize_t r = 0; r < rows->k; r++) scatter(acc, len, rows->at[r], stencil(rows, r, w), v[r], w);
+    gather(acc, len, rows->m, out);
+}
+
+/* The top of an iteration: (Aᵀλ, |A|ᵀλ) for the stopping test, and 1/s, D = λ/s and the band
+ * Aᵀ D A (width, m) for the Newton step. numpy: rows.rmatvec_pair(lam); inv_s = 1/s; d = lam·inv_s;
+ * rows.gram(d). */
+static void pass_top(const Rows *rows, Work *wk)
+{
+    const int w = rows->width;
+    const Py_ssize_t len = rows->m + 2 * PAD;
+    double *acc_signed = wk->acc, *acc_abs = wk->acc + 3 * len, *acc_gram = wk->acc + 6 * len;
+    memset(wk->acc, 0, (size_t)(12 * len) * sizeof(double));
+    for (Py_ssize_t r = 0; r < rows->k; r++) {
+        const Stencil c = stencil(rows, r, w), c_abs = {fabs(c.c0), fabs(c.c1), fabs(c.c2)};
+        const Py_ssize_t j = rows->at[r];
+        const double lam = wk->lam[r], inv = 1 / wk->s[r], d = lam * inv;
+        scatter(acc_signed, len, j, c, lam, w);
+        scatter(acc_abs, len, j, c_abs, lam, w);
+        wk->inv_s[r] = inv;
+        wk->d[r] = d;
+        scatter_gram(acc_gram, len, j, c, d, w);
+    }
+    gather(acc_signed, len, rows->m, wk->a_lam);
+    gather(acc_abs, len, rows->m, wk->abs_lam);
+    gather_gram(acc_gram, len, rows->m, rows->width, wk->band);
+}
+
+/* The predictor's rows for its step dx (in wk->dxp): a = A dx, and what Mehrotra's σ needs. numpy:
+ * a = rows.ax(dx); da = d·a; dl_aff = da − lam; rate = a·inv_s; rate.max(), rate.min(), λᵀa, (da)ᵀa;
+ * and a·dl_aff (the corrector's target) kept in wk->corr. */
+typedef struct {
+    double rate_max, rate_min, lam_a, ada;
+} Predictor;
+
+static void pass_predictor(const Rows *rows, Work *wk, Predictor *out)
+{
+    const int w = rows->width;
+    Sum lam_a = {wk->tiles0, 0}, ada = {wk->tiles1, 0};
+    Range rate = RANGE_EMPTY;
+    for (Py_ssize_t r0 = 0; r0 < rows->k; r0 += TILE) {
+        const int n = (int)(rows->k - r0 < TILE ? rows->k - r0 : TILE);
+        double t_lam_a[TILE], t_ada[TILE];
+        for (int i = 0; i < n; i++) {
+            const Py_ssize_t r = r0 + i;
+            const double a = row_dot(rows, r, wk->dxp, w), da = wk->d[r] * a;
+            wk->corr[r] = a * (da - wk->lam[r]);
+            range_add(&rate, a * wk->inv_s[r]);
+            t_lam_a[i] = wk->lam[r] * a;
+            t_ada[i] = da * a;
+        }
+        sum_tile(&lam_a, t_lam_a, n);
+        sum_tile(&ada, t_ada, n);
+    }
+    out->rate_max = range_max(&rate);
+    out->rate_min = range_min(&rate);
+    out->lam_a = sum_total(&lam_a);
+    out->ada = sum_total(&ada);
+}
+
+/* The corrector's target over s, and its Aᵀ into wk->v. numpy: target_s = (a·dl_aff + weight)·inv_s,
+ * or weight·inv_s for the centred direction; rows.rmatvec(target_s). */
+static void pass_target(const Rows *rows, Work *wk, double weight, int centred)
+{
+    const int w = rows->width;
+    const Py_ssize_t len = rows->m + 2 * PAD;
+    memset(wk->acc, 0, (size_t)(3 * len) * sizeof(double));
+    for (Py_ssize_t r = 0; r < rows->k; r++) {
+        const double t = centred ? weight * wk->inv_s[r] : (wk->corr[r] + weight) * wk->inv_s[r];
+        wk->target_s[r] = t;
+        scatter(wk->acc, len, rows->at[r], stencil(rows, r, w), t, w);
+    }
+    gather(wk->acc, len, rows->m, wk->v);
+}
+
+/* The rows for the step dx (in wk->dxp): numpy: a = rows.ax(dx); rate = a·inv_s; rate.sum(),
+ * rate.max(); dl = d·a + target_s − lam (into wk->dl); (dl/lam).min(). */
+typedef struct {
+    double rate_sum, rate_max, ratio_min;
+} Step;
+
+static void pass_step(const Rows *rows, Work *wk, Step *out)
+{
+    const int w = rows->width;
+    Sum rate_sum = {wk->tiles0, 0};
+    Range rate = RANGE_EMPTY, ratio = RANGE_EMPTY;
+    for (Py_ssize_t r0 = 0; r0 < rows->k; r0 += TILE) {
+        const int n = (int)(rows->k - r0 < TILE ? rows->k - r0 : TILE);
+        double t_rate[TILE];
+        for (int i = 0; i < n; i++) {
+            const Py_ssize_t r = r0 + i;
+            const double a = row_dot(rows, r, wk->dxp, w), q = a * wk->inv_s[r];
+            const double dl = (wk->d[r] * a + wk->target_s[r]) - wk->lam[r];
+            t_rate[i] = q;
+            range_add(&rate, q);
+            wk->dl[r] = dl;
+            range_add(&ratio, dl / wk->lam[r]);
+        }
+        sum_tile(&rate_sum, t_rate, n);
+    }
+    out->rate_sum = sum_total(&rate_sum);
+    out->rate_max = range_max(&rate);
+    out->ratio_min = range_min(&ratio);
+}
+
+/* The dual step: numpy: dl *= a_d; lam += dl; prod = lam·s; gap = prod.sum(). Returns the gap and
+ * the range of the products in *prod. */
+static double pass_dual(const Rows *rows, Work *wk, double a_d, Range *prod)
+{
+    Sum gap = {wk->tiles0, 0};
+    *prod = RANGE_EMPTY;
+    for (Py_ssize_t r0 = 0; r0 < rows->k; r0 += TILE) {
+        const int n = (int)(rows->k - r0 < TILE ? rows->k - r0 : TILE);
+        double t_prod[TILE];
+        for (int i = 0; i < n; i++) {
+            const Py_ssize_t r = r0 + i;
+            const double lam = wk->lam[r] + wk->dl[r] * a_d, p = lam * wk->s[r];
+            wk->lam[r] = lam;
+            t_prod[i] = p;
+            range_add(prod, p);
+        }
+        sum_tile(&gap, t_prod, n);
+    }
+    return sum_total(&gap);
+}
+
+/* The stopping quantities at the current iterate (after pass_top); returns the bound on f(x) − f*. */
 static double measure(const Rows *rows, const double *cap, Work *wk, double gap, double f, Outcome *out)
 {
     const Py_ssize_t m = rows->m;
     const double *x = wk->xp + PAD;
-    rows_rmatvec_pair(rows, wk->lam, wk->acc, wk->a_lam, wk->abs_lam);
     for (Py_ssize_t j = 0; j < m; j++) {
         wk->resid[j] = wk->g[j] + wk->a_lam[j];
         wk->abs_resid[j] = fabs(wk->resid[j]);
@@ -492,46 +672,49 @@ static double measure(const Rows *rows, const double *cap, Work *wk, double gap,
     return bound;
 }
 
+/* dx ← (∇²f + AᵀDA)⁻¹ (−∇f − v), v = wk->v or none. */
+static void newton_solve(const Work *wk, Py_ssize_t m, int w, int with_v)
+{
+    double *dx = wk->dxp + PAD;
+    for (Py_ssize_t j = 0; j < m; j++) dx[j] = with_v ? -wk->g[j] - wk->v[j] : -wk->g[j];
+    band_solve(wk->work, wk->inv_diag, m, w, dx);
+}
+
 /* _interior_point from the strictly feasible padded x in wk->xp; the final x is left there. */
 static void interior_point(const Rows *rows, const Objective *obj, const double *cap, const Settings *set, Work *wk,
                            Outcome *out)
 {
     const Py_ssize_t k = rows->k, m = rows->m;
     const int w = rows->width;
-    double *s = wk->s, *lam = wk->lam, *inv_s = wk->inv_s, *d = wk->d, *a = wk->a, *rate = wk->rate;
-    double *dl_aff = wk->dl_aff, *target_s = wk->target_s, *dl = wk->dl, *g = wk->g;
-    double *dx = wk->dxp + PAD;
+    const double *dx = wk->dxp + PAD;
     Point *pt = &wk->pt, *pt_new = &wk->pt_new;
 
-    rows_slack(rows, wk->xp, s);
-    double log_s = log_sum(s, wk->tmp_k, k);
+    double log_s;
+    pass_slack(rows, wk->xp, wk->s, &log_s);
     objective_at(obj, wk->xp + PAD, pt, wk->tmp_n);
     double f = pt->f;
-    objective_derivatives(obj, pt, g, wk->hess, wk->seg);
-    /* λ = μ₀/s, μ₀ the larger of the least-squares fit to ∇f + Aᵀλ = 0 and MU_* × |f| / K. */
-    for (Py_ssize_t r = 0; r < k; r++) inv_s[r] = 1 / s[r];
-    rows_rmatvec(rows, inv_s, wk->acc, wk->v);
-    const double mu0 = py_max(-pw_dot(g, wk->v, m) / pw_dot(wk->v, wk->v, m), set->mu_start * fabs(f) / k);
-    for (Py_ssize_t r = 0; r < k; r++) lam[r] = mu0 * inv_s[r];
-    double gap = pw_dot(lam, s, k);
+    objective_derivatives(obj, pt, wk->g, wk->hess, wk->seg);
+    /* λ = μ₀/s (perfectly centred), μ₀ the larger of the least-squares fit to ∇f + Aᵀλ = 0 and
+     * a gap of MU_* × |f|. */
+    for (Py_ssize_t r = 0; r < k; r++) wk->inv_s[r] = 1 / wk->s[r];
+    rows_rmatvec(rows, wk->inv_s, wk->acc, wk->v);
+    const double mu0 = py_max(-pw_dot(wk->g, wk->v, m) / pw_dot(wk->v, wk->v, m), set->mu_start * fabs(f) / k);
+    for (Py_ssize_t r = 0; r < k; r++) wk->lam[r] = mu0 * wk->inv_s[r];
+    double gap = pw_dot(wk->lam, wk->s, k);
     long steps = 0;
     for (;;) {
+        pass_top(rows, wk);
         const double bound = measure(rows, cap, wk, gap, f, out);
-        const double rel_gap = out->rel_gap, rel_resid = out->rel_resid, rel_dual_gap = out->rel_dual_gap;
-        if (rel_gap <= set->gap_tol || (rel_dual_gap <= set->gap_tol && rel_resid <= set->resid_tol)) {
+        const double rel_resid = out->rel_resid;
+        if (out->rel_gap <= set->gap_tol || (out->rel_dual_gap <= set->gap_tol && rel_resid <= set->resid_tol)) {
             out->status = OPTIMAL;
             out->steps = steps;
             return;
         }
         if (steps >= set->max_iter) break;
         const double mu = gap / k;
-        for (Py_ssize_t r = 0; r < k; r++) {
-            inv_s[r] = 1 / s[r];
-            d[r] = lam[r] * inv_s[r];
-        }
-        rows_gram(rows, d, wk->acc, wk->band);
         for (Py_ssize_t j = 0; j < 2 * m; j++) wk->band[j] += wk->hess[j];
-        const int fac = factor(wk->band, wk->work, m, w);
+        const int fac = factor(wk->band, wk->work, wk->inv_diag, m, w);
         if (fac == NONFINITE) {
             out->status = NONFINITE;
             out->steps = steps;
@@ -539,44 +722,31 @@ static void interior_point(const Rows *rows, const Objective *obj, const double 
         }
         if (fac != OPTIMAL) break;
         /* Predictor (σ = 0): (∇²f + AᵀDA) dx = −∇f, ds = −A dx = −a, dλ = D a − λ. */
-        for (Py_ssize_t j = 0; j < m; j++) dx[j] = -g[j];
-        band_solve(wk->work, m, w, dx);
-        rows_ax(rows, wk->dxp, a);
-        for (Py_ssize_t r = 0; r < k; r++) {
-            wk->tmp_k[r] = d[r] * a[r]; /* D a */
-            dl_aff[r] = wk->tmp_k[r] - lam[r];
-            rate[r] = a[r] * inv_s[r]; /* −ds/s; and −dλ/λ = 1 − rate */
-        }
-        const double ap_aff = step_to(np_max(rate, k));
-        const double ad_aff = step_to(1 - np_min(rate, k));
-        const double lam_a = pw_dot(lam, a, k), ada = pw_dot(wk->tmp_k, a, k);
-        const double mu_aff =
-            py_max(0.0, (1 - ad_aff) * gap + (ad_aff - ap_aff * (1 - ad_aff)) * lam_a - ap_aff * ad_aff * ada) / k;
-        /* Mehrotra's σ, but μ may not run ahead of the dual residual. */
+        newton_solve(wk, m, w, 0);
+        Predictor pred;
+        pass_predictor(rows, wk, &pred);
+        const double ap_aff = step_to(pred.rate_max), ad_aff = step_to(1 - pred.rate_min);
+        const double mu_aff = py_max(0.0, (1 - ad_aff) * gap + (ad_aff - ap_aff * (1 - ad_aff)) * pred.lam_a -
+                                              ap_aff * ad_aff * pred.ada) / k;
+        /* Mehrotra's σ, but μ may not run ahead of the dual residual (off-centre iterates stall). */
         const double lag = rel_resid > set->resid_tol ? set->balance * (bound - gap) / gap : 0.0;
         const double sigma = py_min(1.0, py_max(pow(mu_aff / mu, 3.0), lag));
         const double weight = sigma * mu;
         /* Corrector: complementarity target σμ − ds_aff·dλ_aff, over s. */
-        for (Py_ssize_t r = 0; r < k; r++) target_s[r] = (a[r] * dl_aff[r] + weight) * inv_s[r];
-        rows_rmatvec(rows, target_s, wk->acc, wk->v);
-        for (Py_ssize_t j = 0; j < m; j++) dx[j] = -g[j] - wk->v[j];
-        band_solve(wk->work, m, w, dx);
-        rows_ax(rows, wk->dxp, a);
-        for (Py_ssize_t r = 0; r < k; r++) rate[r] = a[r] * inv_s[r]; /* −ds/s */
-        double slope = pw_dot(g, dx, m) + weight * pw_sum(rate, k);
+        pass_target(rows, wk, weight, 0);
+        newton_solve(wk, m, w, 1);
+        Step step;
+        pass_step(rows, wk, &step);
+        /* Primal step: Armijo on the barrier merit f − σμ Σ log s (f is far from quadratic). */
+        double slope = pw_dot(wk->g, dx, m) + weight * step.rate_sum;
         if (slope >= 0) { /* the corrector spoilt descent: take the pure centred direction */
-            for (Py_ssize_t r = 0; r < k; r++) target_s[r] = weight * inv_s[r];
-            rows_rmatvec(rows, target_s, wk->acc, wk->v);
-            for (Py_ssize_t j = 0; j < m; j++) dx[j] = -g[j] - wk->v[j];
-            band_solve(wk->work, m, w, dx);
-            rows_ax(rows, wk->dxp, a);
-            for (Py_ssize_t r = 0; r < k; r++) rate[r] = a[r] * inv_s[r];
-            slope = pw_dot(g, dx, m) + weight * pw_sum(rate, k);
+            pass_target(rows, wk, weight, 1);
+            newton_solve(wk, m, w, 1);
+            pass_step(rows, wk, &step);
+            slope = pw_dot(wk->g, dx, m) + weight * step.rate_sum;
         }
-        for (Py_ssize_t r = 0; r < k; r++) dl[r] = (d[r] * a[r] + target_s[r]) - lam[r];
         steps++;
-        /* Primal step: Armijo on the barrier merit f − σμ Σ log s. */
-        double alpha = damped(np_max(rate, k), set->step_to_boundary);
+        double alpha = damped(step.rate_max, set->step_to_boundary);
         const double merit = f - weight * log_s;
         double log_new = 0.0;
         int accepted = 0;
@@ -584,11 +754,12 @@ static void interior_point(const Rows *rows, const Objective *obj, const double 
         double *x_new = wk->xp_new + PAD;
         while (alpha > ALPHA_MIN) {
             for (Py_ssize_t j = 0; j < m; j++) x_new[j] = x[j] + alpha * dx[j];
-            rows_slack(rows, wk->xp_new, wk->s_new); /* recomputed: s + α ds can round to a false positive */
-            if (np_min(wk->s_new, k) > 0) {          /* the floor rows are x itself: x_new > 0 too */
+            /* s recomputed, not s + α ds, which can round to a false positive; the floor rows are
+             * x itself, so a positive s means x_new > 0 too. */
+            if (pass_slack(rows, wk->xp_new, wk->s_new, &log_new) > 0) {
                 objective_at(obj, x_new, pt_new, wk->tmp_n);
-                log_new = log_sum(wk->s_new, wk->tmp_k, k);
                 const double merit_new = pt_new->f - weight * log_new;
+                /* Accept a decrease, or a change within the rounding of the merit. */
                 if (merit_new <= merit + set->armijo * alpha * slope ||
                     fabs(merit_new - merit) <= MERIT_ROUNDING * fabs(merit)) {
                     accepted = 1;
@@ -598,34 +769,34 @@ static void interior_point(const Rows *rows, const Objective *obj, const double 
             alpha /= 2;
         }
         if (!accepted) break;
-        for (Py_ssize_t r = 0; r < k; r++) wk->tmp_k[r] = dl[r] / lam[r];
-        const double a_d = damped(-np_min(wk->tmp_k, k), set->step_to_boundary);
+        const double a_d = damped(-step.ratio_min, set->step_to_boundary);
         { /* accept x_new: swap the iterate and the trial point */
-            double *t = wk->xp; wk->xp = wk->xp_new; wk->xp_new = t;
-            t = wk->s; wk->s = wk->s_new; wk->s_new = t;
-            s = wk->s;
-            Point tp = *pt; *pt = *pt_new; *pt_new = tp;
+            double *t = wk->xp;
+            wk->xp = wk->xp_new;
+            wk->xp_new = t;
+            t = wk->s;
+            wk->s = wk->s_new;
+            wk->s_new = t;
+            const Point tp = *pt;
+            *pt = *pt_new;
+            *pt_new = tp;
         }
         log_s = log_new;
         f = pt->f;
-        for (Py_ssize_t r = 0; r < k; r++) {
-            dl[r] *= a_d;
-            lam[r] += dl[r];
-            wk->tmp_k[r] = lam[r] * s[r];
-        }
+        Range prod;
+        gap = pass_dual(rows, wk, a_d, &prod);
         /* Keep every λ·s within a wide band around their mean (guards D = λ/s). */
-        gap = pw_sum(wk->tmp_k, k);
         const double mean = gap / k;
-        if (np_min(wk->tmp_k, k) < mean / CLIP_BAND || np_max(wk->tmp_k, k) > CLIP_BAND * mean) {
+        if (range_min(&prod) < mean / CLIP_BAND || range_max(&prod) > CLIP_BAND * mean) {
             for (Py_ssize_t r = 0; r < k; r++) {
-                const double mean_s = mean / s[r];
-                lam[r] = np_minimum(np_maximum(lam[r], mean_s / CLIP_BAND), CLIP_BAND * mean_s);
+                const double mean_s = mean / wk->s[r];
+                wk->lam[r] = np_minimum(np_maximum(wk->lam[r], mean_s / CLIP_BAND), CLIP_BAND * mean_s);
             }
-            gap = pw_dot(lam, s, k);
+            gap = pw_dot(wk->lam, wk->s, k);
         }
-        objective_derivatives(obj, pt, g, wk->hess, wk->seg);
+        objective_derivatives(obj, pt, wk->g, wk->hess, wk->seg);
     }
-    /* Stalled or out of iterations: keep a nearly optimal x. */
+    /* Stalled (line search, factorisation) or out of iterations: keep a nearly optimal x. */
     const int close = out->rel_gap <= set->inaccurate_tol ||
                       (out->rel_dual_gap <= set->inaccurate_tol && out->rel_resid <= 1e3 * set->resid_tol);
     out->status = close ? INACCURATE : FAILED;
@@ -672,7 +843,7 @@ static PyObject *py_interior_point(PyObject *self, PyObject *args, PyObject *kwa
                                      &set.mu_start, &set.balance, &set.resid_tol))
         return NULL;
     PyObject *result = NULL;
-    Py_ssize_t *at = NULL;
+    int32_t *at = NULL;
     Work wk = {0};
     const Py_ssize_t k = rhs.len / (Py_ssize_t)sizeof(double), n = ds.len / (Py_ssize_t)sizeof(double), m = n - 1;
     Py_ssize_t nj = 0;
@@ -680,8 +851,8 @@ static PyObject *py_interior_point(PyObject *self, PyObject *args, PyObject *kwa
         PyErr_SetString(PyExc_ValueError, "width must be 2 or 3");
         goto done;
     }
-    if (m < 1 || k < 1) {
-        PyErr_SetString(PyExc_ValueError, "need at least 2 segments and 1 row");
+    if (m < 1 || k < 1 || m > INT32_MAX - 2 * PAD) {
+        PyErr_SetString(PyExc_ValueError, "need 2 … 2³¹ − 5 segments and at least 1 row");
         goto done;
     }
     nj = u0.len / (Py_ssize_t)sizeof(double) / n;
@@ -690,7 +861,7 @@ static PyObject *py_interior_point(PyObject *self, PyObject *args, PyObject *kwa
         check_len(&x, m, "x"))
         goto done;
     /* Every row's stencil within the padded x: copied, so the checked indices are the ones used. */
-    at = malloc((size_t)k * sizeof(Py_ssize_t));
+    at = malloc((size_t)k * sizeof(int32_t));
     if (!at) {
         PyErr_NoMemory();
         goto done;
@@ -702,7 +873,7 @@ static PyObject *py_interior_point(PyObject *self, PyObject *args, PyObject *kwa
                          m - 1);
             goto done;
         }
-        at[r] = (Py_ssize_t)first_[r] + PAD;
+        at[r] = (int32_t)(first_[r] + PAD);
     }
     if (work_alloc(&wk, m, k, n, nj, width)) {
         PyErr_NoMemory();
