@@ -43,6 +43,13 @@ plane's value at 0 is 1.5·gap_ref > 0); torque rows hold there iff |g| < τ̄.
 When that shortcut fails, a phase-1 barrier method minimises the largest row
 violation t over (x, t) (Newton matrix banded plus one dense row/column,
 solved by a Schur complement); a lower bound t* > 0 proves infeasibility.
+
+Phase 2 also exists compiled: :mod:`workbench.planner._ipm` (``_ipm.c`` next to
+this file, built by ``pip install`` when a C compiler is present) runs the same
+iterations on the rows flattened to one stencil per row (:class:`_FlatRows`),
+with the GIL released; its iterates equal the numpy ones up to rounding. It runs
+whenever it is built (:data:`KERNEL`); the numpy code is the fallback and the
+reference it is tested against.
 """
 
 from __future__ import annotations
@@ -322,6 +329,7 @@ class _FlatRows:
 
     @classmethod
     def of(cls, rows: _Rows) -> _FlatRows:
+        """The flat form of ``rows`` (stencils of more than 3 entries are refused)."""
         m, k = rows.n - 1, len(rows.rhs)
         first = np.empty(k, np.int64)
         coef = np.zeros((k, 3))
