@@ -9,13 +9,20 @@ For each grid N and η₁ the script times, as medians of repeated runs:
 - toppra 0.6.10's time-optimal solve (velocity and acceleration limits only, its
   default seidel solver, ``compute_parameterization``) on the same joint path
   (the same cubic spline knots) and limits, next to the banded back end on the
-  same problem (η₁ = 1, torque ignored, no jerk).
+  same problem (η₁ = 1, torque ignored, no jerk);
+- the banded back end's phase 2 (the interior-point iterations) in numpy and in
+  the C kernel (:mod:`workbench.planner._ipm`), in the same run: the whole solve
+  (build + start + iterations, as a caller waits for it) and the time per Newton
+  step of the iterations alone (from the same strictly feasible start), as medians
+  and numpy/kernel ratios.
+
+The banded columns of the first two tables use the kernel when it is built.
 
 The ``agree`` column is (f_banded − f_clarabel)/f_clarabel of the objectives reached;
 a status other than "optimal" is flagged as [banded/clarabel]. The machine may be
 shared: medians, not means.
 
-Run: ``cd /work/main && PYTHONPATH=. python benchmarks/bench_backends.py [--grids 200 1000 4000] [--runs 5]``
+Run: ``cd /work/main && PYTHONPATH=. python benchmarks/bench_backends.py [--grids 200 1000 4000] [--runs 5] [--kernel-only]``
 """
 
 from __future__ import annotations
@@ -48,6 +55,67 @@ def timed(solve, runs: int):
     return statistics.median(seconds), statistics.median(iterations), result
 
 
+def kernel_vs_numpy(problem, jerk, runs: int):
+    """Numpy phase 2 against the C kernel on one problem, runs alternating (the machine may drift).
+
+    Returns ((numpy, kernel) median seconds per solve, (numpy, kernel) median seconds per
+    Newton step of phase 2 alone, (numpy, kernel) phase-2 steps, the two solve results).
+    """
+    kernel = banded_backend._ipm
+    beta = float(np.median(problem.velocity.b_max[np.isfinite(problem.velocity.b_max)]))
+    obj, rows, cap, _ = banded_backend._build(problem, jerk, beta)  # as solve() does
+    x0, rows, *_ = banded_backend._start(problem, obj, rows, cap, None, beta)
+    solve_s, step_s, steps, results = ([], []), ([], []), [0, 0], [None, None]
+    for _ in range(runs):
+        for i, impl in enumerate((None, kernel)):
+            banded_backend.KERNEL = impl
+            start = time.perf_counter()
+            results[i] = banded_backend.solve(problem, jerk)
+            solve_s[i].append(time.perf_counter() - start)
+            iterate = banded_backend._interior_point_kernel if impl else banded_backend._interior_point
+            start = time.perf_counter()
+            _, _, steps[i], _ = iterate(obj, rows, cap, x0, False)
+            step_s[i].append((time.perf_counter() - start) / max(steps[i], 1))
+    banded_backend.KERNEL = kernel
+    medians = [tuple(statistics.median(t) for t in pair) for pair in (solve_s, step_s)]
+    return medians[0], medians[1], tuple(steps), tuple(results)
+
+
+def print_kernel_table(robot, path, base, limits, args) -> None:
+    """The numpy phase 2 against the C kernel, per grid, η₁ and case (jerk rows at the banded jerk-free b)."""
+    print("\nbanded back end, phase 2 in numpy vs the C kernel (workbench.planner._ipm), same run")
+    if banded_backend._ipm is None:
+        print("  the C kernel is not built: nothing to compare")
+        return
+    header = (
+        f"{'grid':>5} {'eta':>4} {'case':<9} {'rows':>6} {'solve ms np':>12} {'kernel':>8} {'ratio':>6} "
+        f"{'step ms np':>11} {'kernel':>8} {'ratio':>6} {'steps':>7} {'Δb/b':>8}"
+    )
+    print(header)
+    print("-" * len(header))
+    for grid in args.grids:
+        for eta in args.etas:
+            if args.gravity == "compensated" and eta == 0.0:
+                continue
+            problem, _ = build_problem(robot, path, base.updated(grid=grid, eta=eta), limits)
+            free = banded_backend.solve(problem).b
+            for case in ("jerk-free", "jerk pass"):
+                jerk = None
+                if case == "jerk pass":
+                    jerk = JerkModel.linearised(problem.jerk, free, problem.ds, np.ones((grid + 1, robot.dof)))
+                k = len(banded_backend._build(problem, jerk, 1.0)[1].rhs)
+                solve_s, step_s, steps, (res_n, res_k) = kernel_vs_numpy(problem, jerk, args.runs)
+                diff = float("nan")
+                if res_n.b is not None and res_k.b is not None:
+                    diff = float(np.max(np.abs(res_k.b - res_n.b)) / np.max(np.abs(res_n.b)))
+                flags = "" if res_n.status == res_k.status == "optimal" else f"  [{res_n.status}/{res_k.status}]"
+                print(
+                    f"{grid:>5} {eta:>4g} {case:<9} {k:>6} {1e3 * solve_s[0]:>12.2f} {1e3 * solve_s[1]:>8.2f} "
+                    f"{solve_s[0] / solve_s[1]:>6.2f} {1e3 * step_s[0]:>11.3f} {1e3 * step_s[1]:>8.3f} "
+                    f"{step_s[0] / step_s[1]:>6.2f} {steps[0]:>3}/{steps[1]:<3} {diff:>8.1e}{flags}"
+                )
+
+
 def toppra_solve(path, limits, grid: int, runs: int):
     """Median seconds of toppra's parameterisation and the duration of its trajectory (s)."""
     seconds = []
@@ -69,6 +137,7 @@ def main() -> None:
     )
     parser.add_argument("--large", type=int, default=4000)
     parser.add_argument("--gravity", default="included", choices=["included", "compensated"])
+    parser.add_argument("--kernel-only", action="store_true", help="only the numpy vs C kernel table")
     args = parser.parse_args()
     warnings.filterwarnings("ignore")  # cvxpy's "solution may be inaccurate"
 
@@ -78,8 +147,13 @@ def main() -> None:
     path = joint_path(robot, np.array(base.waypoints))
     print(
         f"lift scenario, payload {base.payload_kg:g} kg, gravity {args.gravity}; "
-        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start"
+        f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start; "
+        f"banded phase 2: {'C kernel' if banded_backend.KERNEL is not None else 'numpy'}"
     )
+    if args.kernel_only:
+        print(f"medians of {args.runs} runs")
+        print_kernel_table(robot, path, base, limits, args)
+        return
     print(
         f"medians of {args.runs} runs (Clarabel: {args.clarabel_large_runs} runs at grids ≥ {args.large}); "
         "time = build + solve wall time\n"
@@ -137,6 +211,7 @@ def main() -> None:
             f"{grid:>5} {1e3 * t_top:>10.1f} {1e3 * t_b:>10.1f} {t_b / t_top:>14.2f} {duration:>11.4f} "
             f"{problem.time_and_energy(res_b.b)[0]:>11.4f}"
         )
+    print_kernel_table(robot, path, base, limits, args)
 
 
 if __name__ == "__main__":
