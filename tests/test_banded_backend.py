@@ -157,6 +157,31 @@ def test_warm_start_reaches_the_same_optimum(gravity, eta):
         banded_backend.solve(problem, warm_start=result.b[:-1])
 
 
+def test_screened_solves_reach_the_full_optimum_and_take_back_rows_they_break(monkeypatch):
+    """With a warm start, acceleration and torque rows far from their bounds there are left out;
+    a solution must hold every row, else the rows near it join and the solve is repeated."""
+    problem, _, result = _jerk_free(0, "included", 0.5)
+    model = _jerk_model(problem, result.b)
+    full = banded_backend.solve(problem, model)  # no warm start: every row
+    screens = []
+    real = banded_backend._Rows.screened
+
+    def counted(rows, points, room):
+        screened = real(rows, points, room)
+        screens.append((len(screened.rhs), len(rows.rhs)))
+        return screened
+
+    monkeypatch.setattr(banded_backend._Rows, "screened", counted)
+    near = banded_backend.solve(problem, model, warm_start=full.b)  # the optimum: its active rows stay
+    assert_agrees(problem, full.b, near, model)
+    assert len(screens) == 1 and screens[0][0] < 0.8 * screens[0][1]
+    assert f"{screens[0][0]} of {screens[0][1]} rows" in near.message
+    screens.clear()
+    slow = banded_backend.solve(problem, model, warm_start=0.02 * full.b)  # every such row far: all left out
+    assert_agrees(problem, full.b, slow, model)
+    assert len(screens) >= 2 and screens[1][0] > screens[0][0]  # the broken rows were taken back
+
+
 def test_second_jerk_pass_and_b_scale():
     """A later jerk pass (linearised at a jerk-limited b) and an explicit β give the reference optimum."""
     problem, reference, _ = _jerk_free(2, "included", 0.5)

@@ -44,6 +44,14 @@ When that shortcut fails, a phase-1 barrier method minimises the largest row
 violation t over (x, t) (Newton matrix banded plus one dense row/column,
 solved by a Schur complement); a lower bound t* > 0 proves infeasibility.
 
+Screening: with a warm start (every jerk pass, every warm replan) the
+acceleration and torque rows under half their bound there, on both sides, are
+left out (``SCREEN_ROOM``; torque rarely binds, so that is most of them). The
+optimum of that relaxation is the optimum of the whole problem if it holds every
+row left out; if it breaks one, the rows near either point join and the solve
+is repeated (after ``MAX_SCREENS`` rounds, with every row). Jerk rows always
+stay: one far from its bound still holds the profile (see :meth:`_Rows.screened`).
+
 Phase 2 also exists compiled: :mod:`workbench.planner._ipm` (``_ipm.c`` next to
 this file, built by ``pip install`` when a C compiler is present) runs the same
 iterations on the rows flattened to one stencil per row (:class:`_FlatRows`),
@@ -91,6 +99,8 @@ MU_COLD = 100.0  # initial duality gap K·μ₀ over |f| from a cold start: star
 MU_WARM = 1.0  # the same from a warm start
 BALANCE = 0.1  # σμ·K stays ≥ this × the dual-residual part of the gap bound
 RESID_TOL = 1e-10  # dual residual ‖∇f + Aᵀλ‖∞ over ‖∇f‖∞ + ‖|A|ᵀλ‖∞ counted as zero
+SCREEN_ROOM = 0.5  # with a warm start, acceleration and torque rows under half their bound there are left out
+MAX_SCREENS = 2  # screened solves whose solution breaks a left-out row before all rows are taken
 
 
 @dataclass(frozen=True)
@@ -214,6 +224,39 @@ class _Rows:
         floor = np.zeros(len(rhs), bool)
         floor[m : 2 * m] = True
         return cls(n, inv_cap, inv_cap**2, tuple(blocks), rhs, floor, width), consistent
+
+    def screened(self, points: list[npt.NDArray[np.float64]], room: float) -> _Rows:
+        """These rows without the two-sided rows ``|A x + o| ≤ 1`` (acceleration, torque) that have
+        more than ``room`` of slack on both sides at every x of ``points`` (each (m,)).
+
+        The box and the jerk rows always stay: without a jerk row, even one far from its
+        bound, the optimum moves there (cruise at the velocity bound has zero jerk, yet
+        leaving those rows out lets the profile break away from it).
+        """
+        m = self.n - 1
+        slacks = [self.slack(x) for x in points]
+        blocks, rhs, offset = [], [self.rhs[: 2 * m]], 2 * m
+        for blk in self.blocks:
+            o, k = blk.offset, blk.size
+            near = np.ones(k, bool)
+            if blk.sides == 2:
+                near[:] = False
+                for sl in slacks:
+                    near |= (sl[o : o + k] < room) | (sl[o + k : o + 2 * k] < room)
+            size = int(near.sum())
+            if size == 0:
+                continue
+            had = np.ones(blk.coef.shape[1:], bool) if blk.keep is None else blk.keep
+            keep = np.zeros_like(had)
+            keep[had] = near  # the block's rows are in the C order of its mask
+            for side in range(blk.sides):
+                rhs.append(self.rhs[o + side * k : o + (side + 1) * k][near])
+            blocks.append(replace(blk, keep=keep, offset=offset, size=size))
+            offset += blk.sides * size
+        rhs = np.concatenate(rhs)
+        floor = np.zeros(len(rhs), bool)
+        floor[m : 2 * m] = True
+        return replace(self, blocks=tuple(blocks), rhs=rhs, floor=floor)
 
     def relaxed(self, by: float) -> _Rows:
         """Every row but the floor rows loosened by ``by`` (of its normalised bound)."""
@@ -846,14 +889,28 @@ def solve(
     beta = float(b_scale or (np.median(finite) if len(finite) else 1.0))
     if warm_start is not None and np.shape(warm_start) != (n + 1,):
         raise ValueError(f"warm_start: expected shape ({n + 1},), got {np.shape(warm_start)}")
-    obj, rows, cap, consistent = _build(problem, jerk, beta)
+    obj, full_rows, cap, consistent = _build(problem, jerk, beta)
     if not consistent:
         return SolveResult(None, "infeasible", 0, time.perf_counter() - start, "a row without unknowns is violated")
-    x0, rows, steps, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
-    if x0 is None:
-        return SolveResult(None, "infeasible" if infeasible else "failed", steps, time.perf_counter() - start, note)
-    x, status, more, accuracy, kernel = _phase_two(obj, rows, cap, x0, warm_start is not None)
-    steps += more
+    # Screening: rows far from their bounds at the warm start are left out; the solution must
+    # then hold every row strictly (it is then optimal for all of them: a relaxation's optimum
+    # that is feasible), else the rows near it join and the solve is repeated.
+    screen = [] if warm_start is None else [np.maximum(np.asarray(warm_start, float)[1:-1] / beta, 0.0)]
+    steps, rounds = 0, 0
+    while True:
+        rows = full_rows if not screen or rounds == MAX_SCREENS else full_rows.screened(screen, SCREEN_ROOM)
+        x0, rows, more, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
+        steps += more
+        if x0 is None:
+            return SolveResult(None, "infeasible" if infeasible else "failed", steps, time.perf_counter() - start, note)
+        x, status, more, accuracy, kernel = _phase_two(obj, rows, cap, x0, warm_start is not None)
+        steps += more
+        if len(rows.rhs) == len(full_rows.rhs) or status == "failed" or full_rows.slack(x).min() > 0:
+            break
+        screen.append(x)
+        rounds += 1
+    if len(rows.rhs) < len(full_rows.rhs):
+        note = (note + "; " if note else "") + f"{len(rows.rhs)} of {len(full_rows.rhs)} rows near their bounds"
     message = f"{status} after {steps} Newton steps ({kernel}): {accuracy}" + (f" ({note})" if note else "")
     b = None
     if status in ("optimal", "inaccurate"):
