@@ -131,14 +131,20 @@ def test_jerk_passes_are_feasible_for_the_discrete_jerk_limit_and_do_not_raise_t
         limits = request.joint_limits(robot().limits)
         problem, _ = build_problem(robot(), joint_path(robot(), np.array(request.waypoints)), request, limits)
         b = banded_backend.solve(replace(problem, jerk=None)).b
-        costs = []
+        costs, slacks = [], []
         for _ in range(4):
             model = JerkModel.linearised(problem.jerk, b, problem.ds, np.ones((problem.n_segments + 1, 3)))
+            assert abs(model.slack_of_linearisation(b, problem.ds)) < 1e-12  # tight where it was linearised
             b = banded_backend.solve(problem, model, warm_start=b).b
             a, b_mid, dt = problem.split(b)
             assert (np.abs(problem.jerk.jerk(a, b_mid, dt)) <= limits.jerk * (1 + 1e-6)).all()
             costs.append(problem.objective(b))
+            slacks.append(model.slack_of_linearisation(b, problem.ds))
         assert all(later <= earlier * (1 + 1e-7) for earlier, later in zip(costs, costs[1:])), costs
+        # The loop's stopping test: a pass gains less than the slack the last linearisation left.
+        assert min(slacks) >= 0 and slacks[-1] < slacks[0]
+        for slack, earlier, later in zip(slacks, costs, costs[1:]):
+            assert earlier - later <= slack * earlier, (slacks, costs)
 
 
 @pytest.mark.parametrize("seed", [31, 32])

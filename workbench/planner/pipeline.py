@@ -9,7 +9,9 @@ feasible for the discrete jerk limit and, for fixed rows, does not raise the
 cost. Every pass is verified in the time domain; where the continuous
 trajectory exceeds a limit (it can differ from the discrete rows between grid
 points), those rows are tightened by the excess. The loop ends when a pass
-verifies and the cost has settled (``SCP_TOLERANCE``).
+verifies and has settled (``SCP_TOLERANCE``): its cost is within that of the
+previous pass's, or its linearisation is that tight at its own solution (no row
+would loosen by more if linearised again there, so another pass cannot gain).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from workbench.robot import JointLimits, RobotModel
 from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
 from workbench.verify import Verification, path_deviation, verify
 
-SCP_TOLERANCE = 1e-3  # relative cost change that ends the jerk loop
+SCP_TOLERANCE = 1e-3  # relative cost change (or linearisation slack) that ends the jerk loop
 MAX_SOLVES = 30
 TIGHTEN_MARGIN = 0.999  # extra factor when a verified velocity, acceleration or torque limit is tightened
 JERK_MARGIN = 0.98  # the same for jerk rows: their excess moves as the profile reshapes, so overshoot a little
@@ -329,7 +331,8 @@ def _plan_with(
             history.append(current.objective(b))
         traj, t, ver = check(b)
         settled = current.jerk is None or (
-            len(history) >= 2 and abs(history[-2] - history[-1]) <= SCP_TOLERANCE * abs(history[-1])
+            model.slack_of_linearisation(b, current.ds) <= SCP_TOLERANCE
+            or (len(history) >= 2 and abs(history[-2] - history[-1]) <= SCP_TOLERANCE * abs(history[-1]))
         )
         if (ver.passed and settled) or one_pass or stats["solves"] >= MAX_SOLVES:
             break

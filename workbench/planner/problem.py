@@ -90,6 +90,16 @@ class JerkModel:
     b_ref: npt.NDArray[np.float64]
     scale: npt.NDArray[np.float64]
 
+    def slack_of_linearisation(self, b: npt.NDArray[np.float64], ds: npt.NDArray[np.float64]) -> float:
+        """How much tighter these rows are than the true discrete jerk limit at b (N+1,): the
+        largest ``(gap(b) − linearised gap(b)) / gap(b)`` over the rows (≥ 0, gap being convex).
+
+        Small means b is nearly a fixed point of the jerk loop: linearising again at b
+        would loosen no row by more than this fraction, so the cost cannot drop much.
+        """
+        gap = JerkRows.gap(segment_durations(b, ds))
+        return float(np.max((gap - (self.gap_ref + self.gradient @ (b - self.b_ref))) / gap))
+
     @classmethod
     def linearised(cls, rows: JerkRows, b_ref, ds, scale, frozen: bool = False) -> JerkModel:
         """Linearise the midpoint gaps at ``b_ref`` (N+1,); ``frozen`` drops the gradient."""
