@@ -169,3 +169,28 @@ def test_a_warm_start_that_does_not_fit_is_ignored():
     other_grid = plan(request.updated(grid=150), robot())
     cold, ignored = plan(request, robot()), plan(request, robot(), warm=other_grid)
     assert ignored.ok and ignored.time_s == cold.time_s and ignored.solver.solves == cold.solver.solves
+
+
+def test_linearised_gaps_are_the_tangent_of_the_true_gaps():
+    """JerkModel's bands are d gap / d b (central differences), and the gap lies above its tangent."""
+    from workbench.limits import JerkRows, segment_durations
+    from workbench.planner.problem import JerkModel
+
+    rng = np.random.default_rng(43)
+    n = 40
+    ds = np.full(n, 1.0 / n)
+    b_ref = np.concatenate([[0.0], rng.uniform(0.5, 2.0, n - 1), [0.0]])
+    model = JerkModel.linearised(JerkRows(None, np.ones(3)), b_ref, ds, np.ones((n + 1, 3)))
+
+    def gap(b):
+        return JerkRows.gap(segment_durations(b, ds))
+
+    h = 1e-6
+    for k in range(1, n):  # b⁰ and b^N are fixed at 0
+        e = np.zeros(n + 1)
+        e[k] = h
+        numeric = (gap(b_ref + e) - gap(b_ref - e)) / (2 * h)
+        np.testing.assert_allclose(model.gradient @ e / h, numeric, rtol=1e-6, atol=1e-9)
+    b = b_ref * np.concatenate([[1.0], rng.uniform(0.7, 1.3, n - 1), [1.0]])
+    np.testing.assert_allclose(model.linearised_gap(b), model.gap_ref + model.gradient @ (b - b_ref), rtol=1e-12)
+    assert (gap(b) >= model.linearised_gap(b) - 1e-15).all() and model.slack_of_linearisation(b, ds) > 0

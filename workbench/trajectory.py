@@ -70,7 +70,8 @@ class TimedTrajectory:
 
     def positions(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """q (K, n) at times t (K,) (rad): all the time-domain check needs."""
-        return self.path.spline(self.path_state(t)[0])
+        s = np.clip(self.s_of_t(np.clip(np.asarray(t, float), 0.0, self.duration)), 0.0, 1.0)
+        return self.path.spline(s)
 
     def sample(self, rate_hz: float, dynamics: InverseDynamics) -> Samples:
         """Uniform samples on :meth:`clock`, with torques from the analytic derivatives."""

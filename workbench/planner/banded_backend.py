@@ -522,13 +522,11 @@ def _jerk_stencil(jerk: JerkModel, ds: np.ndarray, beta: float):
     prev, cur = pad_c[:-1], pad_c[1:]  # q̈^{r−1}, q̈^r for r = 0 … N (zero beyond the ends)
     diff = np.stack([-prev[..., 0], cur[..., 0] - prev[..., 1], cur[..., 1]])  # (3, N+1, n) on b^{r−1}, b^r, b^{r+1}
     diff_o = pad_o[1:] - pad_o[:-1]
-    g = jerk.gradient.tocoo()
-    if g.nnz and np.max(np.abs(g.row - g.col)) > 1:
-        raise ValueError("JerkModel.gradient must be tridiagonal (a gap couples neighbouring grid values only)")
-    g_st = np.bincount(3 * g.row + (g.col - g.row + 1), weights=g.data, minlength=3 * (n + 1)).reshape(n + 1, 3)
+    g_st = jerk.bands  # (N+1, 3) on b^{r−1}, b^r, b^{r+1}
     gap = jerk.gap_ref
     limit = (jerk.rows.bound * jerk.scale) * gap[:, None]  # (N+1, n)
-    base = 1 - (jerk.gradient @ jerk.b_ref) / gap  # (N+1,)
+    g_b_ref = gap - jerk.linearised_gap(np.zeros_like(jerk.b_ref))  # G b_ref
+    base = 1 - g_b_ref / gap  # (N+1,)
     lin = (g_st / gap[:, None]).T[:, :, None]  # (3, N+1, 1): linearised gap over gap_ref
     scaled = diff / limit
     stencil = beta * np.concatenate([scaled - lin, -scaled - lin], axis=2).transpose(0, 2, 1)  # (3, 2n, N+1)

@@ -9,6 +9,7 @@ the jerk constraint that the jerk loop hands to a back end on each pass.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -78,7 +79,8 @@ class JerkModel:
     Attributes:
         rows: the jerk rows (acceleration rows and limits).
         gap_ref: (N+1,) time between midpoints at ``b_ref`` (s).
-        gradient: (N+1, N+1) sparse d gap / d b at ``b_ref``.
+        bands: (N+1, 3) d gap_r / d(b^{r−1}, b^r, b^{r+1}) at ``b_ref`` (s³; a gap
+            couples neighbouring grid values only). :attr:`gradient` is the same as a matrix.
         b_ref: (N+1,) the linearisation point.
         scale: (N+1, n) factor ≤ 1 on each row's jerk limit (tightened where the
             time-domain check found the limit exceeded).
@@ -86,9 +88,20 @@ class JerkModel:
 
     rows: JerkRows
     gap_ref: npt.NDArray[np.float64]
-    gradient: sp.csr_matrix
+    bands: npt.NDArray[np.float64]
     b_ref: npt.NDArray[np.float64]
     scale: npt.NDArray[np.float64]
+
+    @cached_property
+    def gradient(self) -> sp.csr_matrix:
+        """(N+1, N+1) sparse d gap / d b at ``b_ref`` (tridiagonal)."""
+        lower, diag, upper = self.bands.T
+        return sp.diags([lower[1:], diag, upper[:-1]], [-1, 0, 1], format="csr")
+
+    def linearised_gap(self, b: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """(N+1,) ``gap_ref + G (b − b_ref)`` (s)."""
+        step = np.concatenate([[0.0], b - self.b_ref, [0.0]])
+        return self.gap_ref + self.bands[:, 0] * step[:-2] + self.bands[:, 1] * step[1:-1] + self.bands[:, 2] * step[2:]
 
     def slack_of_linearisation(self, b: npt.NDArray[np.float64], ds: npt.NDArray[np.float64]) -> float:
         """How much tighter these rows are than the true discrete jerk limit at b (N+1,): the
@@ -98,29 +111,26 @@ class JerkModel:
         would loosen no row by more than this fraction, so the cost cannot drop much.
         """
         gap = JerkRows.gap(segment_durations(b, ds))
-        return float(np.max((gap - (self.gap_ref + self.gradient @ (b - self.b_ref))) / gap))
+        return float(np.max((gap - self.linearised_gap(b)) / gap))
 
     @classmethod
     def linearised(cls, rows: JerkRows, b_ref, ds, scale, frozen: bool = False) -> JerkModel:
         """Linearise the midpoint gaps at ``b_ref`` (N+1,); ``frozen`` drops the gradient."""
         n = len(ds)
-        dt = segment_durations(b_ref, ds)
-        gap = JerkRows.gap(dt)
-        if frozen:
-            return cls(rows, gap, sp.csr_matrix((n + 1, n + 1)), b_ref, scale)
-        root = np.sqrt(np.maximum(b_ref, 0.0))
-        pair = (root[:-1] + root[1:]) ** 2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            d_left = np.where(root[:-1] > 0, -ds / (pair * root[:-1]), 0.0)  # dΔtⁿ/dbⁿ
-            d_right = np.where(root[1:] > 0, -ds / (pair * root[1:]), 0.0)  # dΔtⁿ/dbⁿ⁺¹
-        seg = np.arange(n)
-        d_dt = sp.csr_matrix(
-            (np.concatenate([d_left, d_right]), (np.concatenate([seg, seg]), np.concatenate([seg, seg + 1]))),
-            shape=(n, n + 1),
-        )
-        # gap_r = (Δt_{r−1} + Δt_r)/2 with Δt_{−1} = Δt_N = 0.
-        w = sp.diags([np.full(n, 0.5), np.full(n, 0.5)], [0, -1], shape=(n + 1, n))
-        return cls(rows, gap, sp.csr_matrix(w @ d_dt), b_ref, scale)
+        gap = JerkRows.gap(segment_durations(b_ref, ds))
+        bands = np.zeros((n + 1, 3))
+        if not frozen:
+            root = np.sqrt(np.maximum(b_ref, 0.0))
+            pair = (root[:-1] + root[1:]) ** 2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                d_left = np.where(root[:-1] > 0, -ds / (pair * root[:-1]), 0.0)  # dΔtⁿ/dbⁿ
+                d_right = np.where(root[1:] > 0, -ds / (pair * root[1:]), 0.0)  # dΔtⁿ/dbⁿ⁺¹
+            # gap_r = (Δt_{r−1} + Δt_r)/2 with Δt_{−1} = Δt_N = 0.
+            bands[1:, 0] = d_left / 2
+            bands[1:, 1] += d_right / 2
+            bands[:-1, 1] += d_left / 2
+            bands[:-1, 2] = d_right / 2
+        return cls(rows, gap, bands, b_ref, scale)
 
 
 @dataclass(frozen=True)
