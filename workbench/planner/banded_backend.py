@@ -535,13 +535,27 @@ def _jerk_stencil(jerk: JerkModel, ds: np.ndarray, beta: float):
     return -1, stencil, 1, np.concatenate([rhs_up, rhs_down], axis=1).T[None]
 
 
+_last_midpoint: tuple = ()  # (rows, beta, spec) of the last call: the jerk passes of a plan share them
+
+
+def _midpoint_spec(midpoint: list[MidpointRows], ds: np.ndarray, beta: float):
+    """:func:`_two_sided` of the acceleration and torque rows, reused while the same rows come again."""
+    global _last_midpoint
+    last = _last_midpoint  # one read: other threads may replace it meanwhile
+    if last and len(last[0]) == len(midpoint) and all(a is b for a, b in zip(last[0], midpoint)) and last[1] == beta:
+        return last[2]
+    spec = _two_sided([_midpoint_stencil(rows, ds) for rows in midpoint], beta)
+    _last_midpoint = (tuple(midpoint), beta, spec)  # holding the rows: their ids cannot be reused meanwhile
+    return spec
+
+
 def _build(problem: PlanningProblem, jerk: JerkModel | None, beta: float) -> tuple[_Objective, _Rows, np.ndarray, bool]:
     """Objective, rows and the upper bounds x̄ (m,) of the problem in x = b/β, and whether
     every row without interior coefficients holds (they are left out)."""
     ds = problem.ds
     cap = np.minimum(problem.velocity.b_max[1:-1] / beta, X_CAP)  # x̄
     midpoint = [problem.acceleration] + ([problem.torque] if problem.torque is not None else [])
-    specs = [_two_sided([_midpoint_stencil(rows, ds) for rows in midpoint], beta)]
+    specs = [_midpoint_spec(midpoint, ds, beta)]
     if jerk is not None:
         specs.append(_jerk_stencil(jerk, ds, beta))
     rows, consistent = _Rows.build(problem.n_segments, cap, specs)
@@ -923,7 +937,8 @@ def _start(problem: PlanningProblem, obj: _Objective, rows: _Rows, cap: np.ndarr
     phase-1 Newton steps, proven infeasible, note).
     """
     profiles = _cold_profiles(problem, cap)
-    scaled = [x for x in (_scaled_into(rows, p, COLD_SHRINK) for p in profiles) if x is not None]
+    shapes = profiles[1:2] if warm_start is not None else profiles  # a warm start mixes in only a little
+    scaled = [x for x in (_scaled_into(rows, p, COLD_SHRINK) for p in shapes) if x is not None]
     steps, note = 0, ""
     if scaled:
         cold = min(scaled, key=obj.value)  # the scaled profile of least cost
