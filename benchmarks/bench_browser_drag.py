@@ -1,0 +1,138 @@
+"""Replan latency as a browser sees it: from a waypoint drag step to the new plan on the page.
+
+A real viser server runs the workbench on the ``lift`` scenario and headless
+Chromium (Debian's ``chromium``, driven by Playwright) shows it. The benchmark
+moves waypoint 2 the way the gizmo callback does and times, on the machine's
+wall clock (``time.time()`` here, ``performance.timeOrigin + performance.now()``
+in the page):
+
+- **drag step**: ``start`` + one ``update`` → the page shows the preview plan
+  (its readout says "(preview)"; the plots are sent in the same batch, before it);
+- **release**: ``end`` → the page shows the full plan;
+- **continuous drag**: ``update`` events at 30 Hz for a few seconds; how many
+  different plan readouts the page shows per second (each is a plan drawn: a
+  count from below, as two plans could read alike).
+
+Playback keeps running, as for a user. Headless Chromium draws WebGL in software
+(SwiftShader) on the same cores as the server, so the figures grow with the
+viewport (``--width``, ``--height``). Medians over ``--reps``; compare runs on
+one machine only (2 shared cores here).
+
+    python benchmarks/bench_browser_drag.py [--reps 9] [--grid 1000] [--drag-seconds 4] [--width 1600 --height 900]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+import numpy as np
+import viser
+
+from workbench.app.view import task_to_world
+from workbench.app.workbench import Workbench
+from workbench.config import load_scenario
+from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS, find_chromium
+
+# Watches the page's text: records when the readout first matches what is awaited, and counts
+# the distinct readouts (the text from "Duration:" on) it shows.
+OBSERVER_JS = """() => {
+  window.__awaited = null; window.__seenAt = null; window.__readouts = 0; window.__last = "";
+  const check = () => {
+    const text = document.body.textContent, i = text.indexOf("Duration:");
+    if (i < 0) return;
+    const readout = text.slice(i, i + 600);
+    if (readout !== window.__last) { window.__last = readout; window.__readouts += 1; }
+    if (window.__awaited !== null && readout.includes("(preview)") === (window.__awaited === "preview")) {
+      window.__seenAt = performance.timeOrigin + performance.now();
+      window.__awaited = null;
+    }
+  };
+  new MutationObserver(check).observe(document.body, {subtree: true, childList: true, characterData: true});
+}"""
+
+
+def timed_in_page(page, awaited: str, action) -> float:
+    """Seconds from ``action()`` until the page's readout shows the ``awaited`` plan ("preview" or "full")."""
+    page.evaluate(f"() => {{ window.__seenAt = null; window.__awaited = {awaited!r}; }}")
+    start_ms = time.time() * 1000
+    action()
+    page.wait_for_function("() => window.__seenAt !== null", polling=2, timeout=120_000)
+    return (page.evaluate("() => window.__seenAt") - start_ms) / 1000
+
+
+def summary(values: list[float]) -> str:
+    return f"median {statistics.median(values) * 1000:.0f} ms (min {min(values) * 1000:.0f}, max {max(values) * 1000:.0f})"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reps", type=int, default=9)
+    parser.add_argument("--grid", type=int, default=1000, help="grid of the full plan (on release)")
+    parser.add_argument("--drag-seconds", type=float, default=4.0)
+    parser.add_argument("--width", type=int, default=1600)
+    parser.add_argument("--height", type=int, default=900)
+    args = parser.parse_args(argv)
+    chromium = find_chromium()
+    if chromium is None:
+        print("no chromium on the PATH (apt-get install chromium)", file=sys.stderr)
+        return 1
+    from playwright.sync_api import sync_playwright
+
+    request = load_scenario("lift").updated(grid=args.grid)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    wb = Workbench(server, request, fps=30.0)
+    try:
+        wb.start()
+        wb.wait_published(2, 600)
+        wb.wait_idle(600)
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=chromium, headless=True, args=list(LAUNCH_ARGS))
+            page = browser.new_page(viewport={"width": args.width, "height": args.height})
+            page.add_init_script(f"({CLOSE_NOTICES_JS})()")
+            page.goto(f"http://127.0.0.1:{server.get_port()}/")
+            page.get_by_text("Duration:").first.wait_for(timeout=120_000)
+            page.evaluate(OBSERVER_JS)
+            wb.wait_analysis(600)
+            x0, z0, _ = request.waypoints[1]
+            steps, releases = [], []
+            for rep in range(args.reps):
+                position = task_to_world([[x0 + 0.01 * (rep + 1), z0 - 0.005 * (rep + 1), 0.0]])[0]
+
+                def drag_step(position=position):
+                    wb.drag_waypoint(1, position, "start")
+                    wb.drag_waypoint(1, position, "update")
+
+                steps.append(timed_in_page(page, "preview", drag_step))
+                wb.wait_idle(600)
+                releases.append(timed_in_page(page, "full", lambda position=position: wb.drag_waypoint(1, position, "end")))
+                wb.wait_idle(600)
+                wb.wait_analysis(600)  # the user looks before dragging again
+                print(f"rep {rep + 1}: drag step {steps[-1]:.3f} s, release {releases[-1]:.3f} s", file=sys.stderr)
+
+            wb.drag_waypoint(1, task_to_world([[x0, z0, 0.0]])[0], "start")
+            before = page.evaluate("() => window.__readouts")
+            t_end, i = time.perf_counter() + args.drag_seconds, 0
+            while time.perf_counter() < t_end:
+                phase = 2 * np.pi * i / 90
+                x, z = x0 + 0.04 * np.cos(phase) - 0.04, z0 + 0.04 * np.sin(phase)
+                wb.drag_waypoint(1, task_to_world([[x, z, 0.0]])[0], "update")
+                i += 1
+                time.sleep(1 / 30)
+            shown = page.evaluate("() => window.__readouts") - before
+            wb.drag_waypoint(1, task_to_world([[x, z, 0.0]])[0], "end")
+            browser.close()
+    finally:
+        wb.close()
+        server.stop()
+    print(f"in headless Chromium: coarse grid {wb.state.coarse_grid}, full grid {args.grid}, {args.reps} reps")
+    print(f"  drag step → preview on the page:  {summary(steps)}")
+    print(f"  release → full plan on the page:  {summary(releases)}")
+    print(f"  continuous drag at 30 Hz:         {shown / args.drag_seconds:.1f} plans shown/s ({i} updates sent)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
