@@ -22,7 +22,7 @@ The ``agree`` column is (f_banded − f_clarabel)/f_clarabel of the objectives r
 a status other than "optimal" is flagged as [banded/clarabel]. The machine may be
 shared: medians, not means.
 
-Run: ``cd /work/main && PYTHONPATH=. python benchmarks/bench_backends.py [--grids 200 1000 4000] [--runs 5] [--kernel-only]``
+Run: ``python benchmarks/bench_backends.py [--grids 200 1000 4000] [--runs 5] [--kernel-only]``
 """
 
 from __future__ import annotations
