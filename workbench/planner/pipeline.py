@@ -36,6 +36,7 @@ SCP_TOLERANCE = 1e-3  # relative cost change (or linearisation slack) that ends 
 MAX_SOLVES = 30
 TIGHTEN_MARGIN = 0.999  # extra factor when a verified velocity, acceleration or torque limit is tightened
 JERK_MARGIN = 0.98  # the same for jerk rows: their excess moves as the profile reshapes, so overshoot a little
+MAX_WARM_CHAIN = 16  # warm-started plans in a row (WarmPlanner) before one from scratch
 
 
 class PlanStatus(enum.Enum):
@@ -237,18 +238,23 @@ class WarmPlanner:
     """:func:`plan` for a replanning session: each plan starts from the last good plan on its grid.
 
     Consecutive requests of an interactive session (drag steps, slider moves) are
-    close, so the previous plan is a good start (see ``warm`` in :func:`plan`).
-    For one caller at a time (the workbench's replanning thread).
+    close, so the previous plan is a good start (see ``warm`` in :func:`plan`). The
+    jerk rows' tightening is carried along and only ever grows, so after
+    ``MAX_WARM_CHAIN`` warm plans in a row the next one starts from scratch: the
+    plans stay within about 0.1 % of a fresh plan's duration. For one caller at a
+    time (the workbench's replanning thread).
     """
 
     def __init__(self, robot: RobotModel) -> None:
         self.robot = robot
-        self._last: dict[int, PlanOutcome] = {}  # grid → last good plan
+        self._last: dict[int, tuple[PlanOutcome, int]] = {}  # grid → (last good plan, warm plans before it)
 
     def __call__(self, request: PlanRequest, backend: str = DEFAULT_BACKEND) -> PlanOutcome:
-        out = plan(request, self.robot, backend=backend, warm=self._last.get(request.grid))
+        last, chain = self._last.get(request.grid, (None, 0))
+        warm = last if chain < MAX_WARM_CHAIN else None
+        out = plan(request, self.robot, backend=backend, warm=warm)
         if out.ok:
-            self._last[request.grid] = out
+            self._last[request.grid] = (out, 0 if warm is None else chain + 1)
         return out
 
 

@@ -108,7 +108,8 @@ class JerkModel:
         largest ``(gap(b) − linearised gap(b)) / gap(b)`` over the rows (≥ 0, gap being convex).
 
         Small means b is nearly a fixed point of the jerk loop: linearising again at b
-        would loosen no row by more than this fraction, so the cost cannot drop much.
+        would loosen no row by more than this fraction. It is a heuristic for what
+        another pass could gain, not a bound (the tests check it over-estimates it).
         """
         gap = JerkRows.gap(segment_durations(b, ds))
         return float(np.max((gap - self.linearised_gap(b)) / gap))
