@@ -218,7 +218,8 @@ def test_the_analysis_process_is_stopped_while_paused_and_a_call_or_the_timeout_
         assert process_state(pid) != "T"
         # Paused during a solve: that solve waits, and goes on by itself after resume_after_s.
         done = {}
-        worker = threading.Thread(target=lambda: done.setdefault("out", planner(request.updated(grid=2000, jerk=True), "banded")))
+        long = request.updated(grid=8000, jerk=True)  # a second or more
+        worker = threading.Thread(target=lambda: done.setdefault("out", planner(long, "banded")))
         worker.start()
         time.sleep(0.05)
         planner.pause()
@@ -228,6 +229,35 @@ def test_the_analysis_process_is_stopped_while_paused_and_a_call_or_the_timeout_
         assert done["out"].ok and process_state(pid) != "T"
     finally:
         planner.close()
+
+
+def test_a_dead_analysis_process_is_replaced(lift_request):
+    import os
+    import signal
+
+    planner = ProcessPlanner()
+    request = lift_request.updated(grid=100, jerk=False)
+    try:
+        assert planner(request, "banded").ok
+        first = planner._pid
+        os.kill(first, signal.SIGKILL)  # dead between two calls: the next call starts another process
+        time.sleep(0.5)
+        assert planner(request.updated(eta=0.3), "banded").ok and planner._pid not in (None, first)
+        # Dead during a call: that call fails and says so, the next one starts another process.
+        done = {}
+        long = request.updated(grid=8000, jerk=True)  # a second or more
+        worker = threading.Thread(target=lambda: done.setdefault("out", planner(long, "banded")))
+        worker.start()
+        time.sleep(0.2)
+        os.kill(planner._pid, signal.SIGKILL)
+        worker.join(30)
+        assert not done["out"].ok and "stopped unexpectedly" in done["out"].message and planner._pid is None
+        planner.pause()  # nothing to signal: no stale pid is used
+        assert planner(request.updated(eta=0.4), "banded").ok and planner._pid is not None
+    finally:
+        planner.close()
+    planner.pause()  # after close: a no-op (close does not hang on a stopped process)
+    assert planner(request, "banded").message == "the workbench is closing"
 
 
 def test_dragging_stops_the_analysis_process_and_the_full_plan_after_release_resumes_it(make_workbench, lift_request):

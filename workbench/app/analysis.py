@@ -28,8 +28,9 @@ import time
 import traceback
 from collections import OrderedDict
 from collections.abc import Callable
-from concurrent.futures import CancelledError, ProcessPoolExecutor
+from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
 from concurrent.futures import TimeoutError as FuturesTimeout
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
 
 from workbench.app.state import COARSE_GRID, request_key
@@ -92,27 +93,51 @@ class ProcessPlanner:
         with self._lock:  # submit under the lock: never to a pool that close() is shutting down
             if self._closed:
                 return _closed_outcome(request)
-            if self._pool is None:
-                self._pool = ProcessPoolExecutor(
-                    max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupt
-                )
-                self._pid = self._pool.submit(os.getpid).result()
+            started = None if self._pool is not None else self._start_process()
             self._signal(None)
-            future = self._pool.submit(_plan_summary_only, request, backend)
-        while True:
             try:
-                return future.result(timeout=0.1)
-            except FuturesTimeout:
+                future = self._pool.submit(_plan_summary_only, request, backend)
+            except BrokenProcessPool:  # the process died since the last call: start another
+                started = self._start_process()
+                future = self._pool.submit(_plan_summary_only, request, backend)
+            pool = self._pool
+        try:
+            if started is not None:  # the process starts (about a second) without holding the lock
+                pid = started.result()
                 with self._lock:
-                    if self._paused_at is not None and time.monotonic() - self._paused_at > self.resume_after_s:
-                        self._signal(None)
-            except CancelledError:
-                return _closed_outcome(request)
+                    if self._pool is pool:
+                        self._pid = pid
+            while True:
+                try:
+                    return future.result(timeout=0.1)
+                except FuturesTimeout:
+                    with self._lock:
+                        if self._paused_at is not None and time.monotonic() - self._paused_at > self.resume_after_s:
+                            self._signal(None)
+        except CancelledError:
+            return _closed_outcome(request)
+        except BrokenProcessPool:  # the process died: the next call starts another
+            with self._lock:
+                if self._pool is pool:
+                    self._pool, self._pid, self._paused_at = None, None, None
+            return PlanOutcome(PlanStatus.SOLVER_FAILED, "the analysis process stopped unexpectedly", request)
+
+    def _start_process(self) -> Future:
+        """A new pool of one process (call with the lock held); returns the future of its pid."""
+        self._pool = ProcessPoolExecutor(
+            max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupt
+        )
+        self._pid, self._paused_at = None, None
+        return self._pool.submit(os.getpid)
 
     def pause(self) -> None:
-        """Stop the process where it is (no-op before it started or where SIGSTOP does not exist)."""
-        with self._lock:
-            self._signal(time.monotonic())
+        """Stop the process where it is (no-op before it started, while it starts, after close,
+        or where SIGSTOP does not exist). Never waits: a drag event calls it."""
+        if self._lock.acquire(blocking=False):
+            try:
+                self._signal(time.monotonic())
+            finally:
+                self._lock.release()
 
     def resume(self) -> None:
         with self._lock:
@@ -120,7 +145,7 @@ class ProcessPlanner:
 
     def _signal(self, paused_at: float | None) -> None:
         """Pause (``paused_at`` = now) or resume (None) the process; call with the lock held."""
-        if self._pid is None or not hasattr(signal, "SIGSTOP"):
+        if self._pid is None or self._closed or not hasattr(signal, "SIGSTOP"):
             return
         if (paused_at is None) != (self._paused_at is None):
             try:
@@ -136,8 +161,8 @@ class ProcessPlanner:
         hook on CPython 3.11 (``OSError: Bad file descriptor`` printed on Ctrl-C).
         """
         with self._lock:
-            self._closed = True
             self._signal(None)
+            self._closed, self._pid = True, None
             pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
