@@ -535,17 +535,25 @@ def _jerk_stencil(jerk: JerkModel, ds: np.ndarray, beta: float):
     return -1, stencil, 1, np.concatenate([rhs_up, rhs_down], axis=1).T[None]
 
 
-_last_midpoint: tuple = ()  # (rows, beta, spec) of the last call: the jerk passes of a plan share them
+_last_midpoint: tuple = ()  # (rows, beta, ds, spec) of the last call: the jerk passes of a plan share them
 
 
 def _midpoint_spec(midpoint: list[MidpointRows], ds: np.ndarray, beta: float):
     """:func:`_two_sided` of the acceleration and torque rows, reused while the same rows come again."""
     global _last_midpoint
     last = _last_midpoint  # one read: other threads may replace it meanwhile
-    if last and len(last[0]) == len(midpoint) and all(a is b for a, b in zip(last[0], midpoint)) and last[1] == beta:
-        return last[2]
+    if (
+        last
+        and len(last[0]) == len(midpoint)
+        and all(a is b for a, b in zip(last[0], midpoint))
+        and last[1] == beta
+        and np.array_equal(last[2], ds)
+    ):
+        return last[3]
     spec = _two_sided([_midpoint_stencil(rows, ds) for rows in midpoint], beta)
-    _last_midpoint = (tuple(midpoint), beta, spec)  # holding the rows: their ids cannot be reused meanwhile
+    for array in spec[1::2]:
+        array.flags.writeable = False  # shared by later calls
+    _last_midpoint = (tuple(midpoint), beta, ds.copy(), spec)  # holding the rows: their ids cannot be reused
     return spec
 
 
@@ -795,7 +803,7 @@ _KERNEL_STATUS = ("optimal", "inaccurate", "failed")  # the kernel's status code
 
 def _checked(a, dtype, shape: tuple[int, ...], name: str) -> np.ndarray:
     """``a`` as a C-contiguous array of ``dtype`` (a copy only if needed), else ValueError if not of ``shape``."""
-    out = np.ascontiguousarray(a, dtype=dtype)
+    out = np.require(a, dtype=dtype, requirements=["C", "A"])  # aligned, as the kernel reads it
     if out.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {out.shape}")
     return out
@@ -910,17 +918,21 @@ def solve(
     screen = [] if warm_start is None else [np.maximum(np.asarray(warm_start, float)[1:-1] / beta, 0.0)]
     steps, rounds = 0, 0
     while True:
-        rows = full_rows if not screen or rounds == MAX_SCREENS else full_rows.screened(screen, SCREEN_ROOM)
-        x0, rows, more, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
+        every = not screen or rounds == MAX_SCREENS
+        rows = full_rows if every else full_rows.screened(screen, SCREEN_ROOM)
+        x0, solved, more, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
         steps += more
-        if x0 is None:
+        if x0 is None and (every or infeasible):  # a relaxation that is infeasible proves it for all rows
             return SolveResult(None, "infeasible" if infeasible else "failed", steps, time.perf_counter() - start, note)
-        x, status, more, accuracy, kernel = _phase_two(obj, rows, cap, x0, warm_start is not None)
-        steps += more
-        if len(rows.rhs) == len(full_rows.rhs) or status == "failed" or full_rows.slack(x).min() > 0:
-            break
-        screen.append(x)
-        rounds += 1
+        if x0 is not None:
+            x, status, more, accuracy, kernel = _phase_two(obj, solved, cap, x0, warm_start is not None)
+            steps += more
+            if every or (status != "failed" and solved is rows and full_rows.slack(x).min() > 0):
+                break
+            screen.append(x)
+        # Failed, or relaxed to find an interior (then judged against the unrelaxed rows): all rows next.
+        rounds = MAX_SCREENS if x0 is None or status == "failed" or solved is not rows else rounds + 1
+    rows = solved
     if len(rows.rhs) < len(full_rows.rhs):
         note = (note + "; " if note else "") + f"{len(rows.rhs)} of {len(full_rows.rhs)} rows near their bounds"
     message = f"{status} after {steps} Newton steps ({kernel}): {accuracy}" + (f" ({note})" if note else "")
@@ -965,4 +977,7 @@ def _start(problem: PlanningProblem, obj: _Objective, rows: _Rows, cap: np.ndarr
     bad = over >= 0
     least = float(np.max(over[bad] / (over[bad] + inside[bad]))) if bad.any() else 0.0
     omega = least + (1 - least) * WARM_PULL
-    return (1 - omega) * warm + omega * cold, rows, steps, False, note
+    mixed = (1 - omega) * warm + omega * cold
+    if not (np.all(np.isfinite(mixed)) and rows.slack(mixed).min() > 0):  # a NaN or rounding: start cold
+        return cold, rows, steps, False, note
+    return mixed, rows, steps, False, note
