@@ -130,11 +130,11 @@ def test_page_connects_and_shows_the_first_plan(app, page):
     assert page.get_by_text("Verification: passed").count() >= 1
     t0 = workbench.clock.t
     wait_for(lambda: workbench.clock.t != t0, what="playback")  # the excavator moves from the start
-    assert page.get_by_role("button", name="Pause").count() == 1
+    assert page.get_by_role("button", name="Pause", exact=True).count() == 1
     # Software rendering on 2 cores makes every screenshot of a moving scene slow: hold the
     # animation still (a mid-lift pose) from here on.
     workbench.seek(0.45 * workbench.view.duration)
-    page.get_by_role("button", name="Play").wait_for(timeout=WAIT_S * 1000)
+    page.get_by_role("button", name="Play", exact=True).wait_for(timeout=WAIT_S * 1000)
     shot(page, "connected")
 
 
