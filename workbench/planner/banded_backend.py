@@ -238,9 +238,8 @@ class _Rows:
         blocks, rhs, offset = [], [self.rhs[: 2 * m]], 2 * m
         for blk in self.blocks:
             o, k = blk.offset, blk.size
-            near = np.ones(k, bool)
+            near = np.full(k, blk.sides == 1)  # one-sided blocks (the jerk rows) stay whole
             if blk.sides == 2:
-                near[:] = False
                 for sl in slacks:
                     near |= (sl[o : o + k] < room) | (sl[o + k : o + 2 * k] < room)
             size = int(near.sum())
