@@ -50,8 +50,11 @@ class TimedTrajectory:
         t = np.asarray(t, float)
         inside = (t >= 0) & (t <= self.duration)
         tc = np.clip(t, 0.0, self.duration)
-        s = np.clip(self.s_of_t(tc), 0.0, 1.0)
-        return (s, *(np.where(inside, self.s_of_t(tc, k), 0.0) for k in (1, 2, 3)))
+        return (self._s(tc), *(np.where(inside, self.s_of_t(tc, k), 0.0) for k in (1, 2, 3)))
+
+    def _s(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """s at times t (K,), held at 0 before the start and 1 after the end."""
+        return np.clip(self.s_of_t(np.clip(t, 0.0, self.duration)), 0.0, 1.0)
 
     def at(self, t: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """q, q̇, q̈, q⃛ at times t (K,), each (K, n), in rad and its time derivatives."""
@@ -70,8 +73,7 @@ class TimedTrajectory:
 
     def positions(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """q (K, n) at times t (K,) (rad): all the time-domain check needs."""
-        s = np.clip(self.s_of_t(np.clip(np.asarray(t, float), 0.0, self.duration)), 0.0, 1.0)
-        return self.path.spline(s)
+        return self.path.spline(self._s(np.asarray(t, float)))
 
     def sample(self, rate_hz: float, dynamics: InverseDynamics) -> Samples:
         """Uniform samples on :meth:`clock`, with torques from the analytic derivatives."""
