@@ -81,6 +81,15 @@ def kernel_vs_numpy(problem, jerk, runs: int):
     return medians[0], medians[1], tuple(steps), tuple(results)
 
 
+def problems(robot, path, base, limits, args):
+    """(grid, η₁, problem) of every grid and η₁ asked for; η₁ = 0 with gravity compensated is ill-posed."""
+    for grid in args.grids:
+        for eta in args.etas:
+            if args.gravity == "compensated" and eta == 0.0:
+                continue  # see PlanRequest.validate
+            yield grid, eta, build_problem(robot, path, base.updated(grid=grid, eta=eta), limits)[0]
+
+
 def print_kernel_table(robot, path, base, limits, args) -> None:
     """The numpy phase 2 against the C kernel, per grid, η₁ and case (jerk rows at the banded jerk-free b)."""
     print("\nbanded back end, phase 2 in numpy vs the C kernel (workbench.planner._ipm), same run")
@@ -93,27 +102,23 @@ def print_kernel_table(robot, path, base, limits, args) -> None:
     )
     print(header)
     print("-" * len(header))
-    for grid in args.grids:
-        for eta in args.etas:
-            if args.gravity == "compensated" and eta == 0.0:
-                continue
-            problem, _ = build_problem(robot, path, base.updated(grid=grid, eta=eta), limits)
-            free = banded_backend.solve(problem).b
-            for case in ("jerk-free", "jerk pass"):
-                jerk = None
-                if case == "jerk pass":
-                    jerk = JerkModel.linearised(problem.jerk, free, problem.ds, np.ones((grid + 1, robot.dof)))
-                k = len(banded_backend._build(problem, jerk, 1.0)[1].rhs)
-                solve_s, step_s, steps, (res_n, res_k) = kernel_vs_numpy(problem, jerk, args.runs)
-                diff = float("nan")
-                if res_n.b is not None and res_k.b is not None:
-                    diff = float(np.max(np.abs(res_k.b - res_n.b)) / np.max(np.abs(res_n.b)))
-                flags = "" if res_n.status == res_k.status == "optimal" else f"  [{res_n.status}/{res_k.status}]"
-                print(
-                    f"{grid:>5} {eta:>4g} {case:<9} {k:>6} {1e3 * solve_s[0]:>12.2f} {1e3 * solve_s[1]:>8.2f} "
-                    f"{solve_s[0] / solve_s[1]:>6.2f} {1e3 * step_s[0]:>11.3f} {1e3 * step_s[1]:>8.3f} "
-                    f"{step_s[0] / step_s[1]:>6.2f} {steps[0]:>3}/{steps[1]:<3} {diff:>8.1e}{flags}"
-                )
+    for grid, eta, problem in problems(robot, path, base, limits, args):
+        free = banded_backend.solve(problem).b
+        for case in ("jerk-free", "jerk pass"):
+            jerk = None
+            if case == "jerk pass":
+                jerk = JerkModel.linearised(problem.jerk, free, problem.ds, np.ones((grid + 1, robot.dof)))
+            k = len(banded_backend._build(problem, jerk, 1.0)[1].rhs)
+            solve_s, step_s, steps, (res_n, res_k) = kernel_vs_numpy(problem, jerk, args.runs)
+            diff = float("nan")
+            if res_n.b is not None and res_k.b is not None:
+                diff = float(np.max(np.abs(res_k.b - res_n.b)) / np.max(np.abs(res_n.b)))
+            flags = "" if res_n.status == res_k.status == "optimal" else f"  [{res_n.status}/{res_k.status}]"
+            print(
+                f"{grid:>5} {eta:>4g} {case:<9} {k:>6} {1e3 * solve_s[0]:>12.2f} {1e3 * solve_s[1]:>8.2f} "
+                f"{solve_s[0] / solve_s[1]:>6.2f} {1e3 * step_s[0]:>11.3f} {1e3 * step_s[1]:>8.3f} "
+                f"{step_s[0] / step_s[1]:>6.2f} {steps[0]:>3}/{steps[1]:<3} {diff:>8.1e}{flags}"
+            )
 
 
 def toppra_solve(path, limits, grid: int, runs: int):
@@ -164,35 +169,30 @@ def main() -> None:
     )
     print(header)
     print("-" * len(header))
-    for grid in args.grids:
+    for grid, eta, problem in problems(robot, path, base, limits, args):
         clarabel_runs = args.clarabel_large_runs if grid >= args.large else args.runs
-        for eta in args.etas:
-            if args.gravity == "compensated" and eta == 0.0:
-                continue  # ill-posed (see PlanRequest.validate)
-            request = base.updated(grid=grid, eta=eta)
-            problem, _ = build_problem(robot, path, request, limits)
-            free = None
-            for case in ("jerk-free", "jerk pass"):
-                jerk = None
-                if case == "jerk pass":  # linearised at the reference's jerk-free b, as the pipeline does
-                    jerk = JerkModel.linearised(problem.jerk, free, problem.ds, np.ones((grid + 1, robot.dof)))
-                t_b, it_b, res_b = timed(lambda p=problem, j=jerk: banded_backend.solve(p, j), args.runs)
-                t_c, it_c, res_c = timed(lambda p=problem, j=jerk: clarabel_backend.solve(p, j), clarabel_runs)
-                if jerk is None:
-                    free = res_c.b if res_c.b is not None else res_b.b
-                agree = float("nan")
-                if res_b.b is not None and res_c.b is not None:
-                    f_b, f_c = problem.objective(res_b.b), problem.objective(res_c.b)
-                    agree = (f_b - f_c) / f_c
-                flags = (
-                    ""
-                    if (res_b.status, res_c.status) == ("optimal", "optimal")
-                    else f"  [{res_b.status}/{res_c.status}]"
-                )
-                print(
-                    f"{grid:>5} {eta:>4g} {case:<9} {1e3 * t_b:>10.1f} {it_b:>4g} {1e3 * t_c:>12.1f} {it_c:>4g} "
-                    f"{t_b / t_c:>16.3f} {agree:>+9.1e}{flags}"
-                )
+        free = None
+        for case in ("jerk-free", "jerk pass"):
+            jerk = None
+            if case == "jerk pass":  # linearised at the reference's jerk-free b, as the pipeline does
+                jerk = JerkModel.linearised(problem.jerk, free, problem.ds, np.ones((grid + 1, robot.dof)))
+            t_b, it_b, res_b = timed(lambda p=problem, j=jerk: banded_backend.solve(p, j), args.runs)
+            t_c, it_c, res_c = timed(lambda p=problem, j=jerk: clarabel_backend.solve(p, j), clarabel_runs)
+            if jerk is None:
+                free = res_c.b if res_c.b is not None else res_b.b
+            agree = float("nan")
+            if res_b.b is not None and res_c.b is not None:
+                f_b, f_c = problem.objective(res_b.b), problem.objective(res_c.b)
+                agree = (f_b - f_c) / f_c
+            flags = (
+                ""
+                if (res_b.status, res_c.status) == ("optimal", "optimal")
+                else f"  [{res_b.status}/{res_c.status}]"
+            )
+            print(
+                f"{grid:>5} {eta:>4g} {case:<9} {1e3 * t_b:>10.1f} {it_b:>4g} {1e3 * t_c:>12.1f} {it_c:>4g} "
+                f"{t_b / t_c:>16.3f} {agree:>+9.1e}{flags}"
+            )
     print(
         "\ntoppra (time-optimal: velocity + acceleration only) vs banded on the same problem "
         "(η₁ = 1, torque ignored, no jerk)"
