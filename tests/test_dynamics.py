@@ -1,12 +1,16 @@
 """Inverse dynamics: identities, and a cross-check against an energy-based Lagrangian
 formulation that uses only forward kinematics (link frames) and finite differences."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from _core import robot
+from scipy.spatial.transform import Rotation
 
 from workbench.dynamics import ArmDynamics, path_dynamics
 from workbench.kinematics import link_frames
+from workbench.robot import RobotDescriptionError
 
 RNG = np.random.default_rng(7)
 
@@ -72,6 +76,44 @@ def test_rnea_matches_lagrangian_formulation(payload):
         tau = dyn.inverse_dynamics(q[None], qd[None], qdd[None])[0]
         ref = lagrange_torque(dyn, q, qd, qdd)
         np.testing.assert_allclose(tau, ref, rtol=1e-5, atol=1e-3 * np.abs(ref).max())
+
+
+def awkward_robot():
+    """The excavator with what a planar model might get wrong: centres of mass off the plane,
+    full (rotated) inertia tensors, joint origins turned about y, a flipped joint axis."""
+    rng = np.random.default_rng(11)
+    links = []
+    for i, link in enumerate(robot().links):
+        spin = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+        turn = Rotation.from_rotvec([0.0, rng.uniform(-0.4, 0.4) if i else 0.0, 0.0]).as_matrix()
+        links.append(replace(
+            link,
+            origin_rotation=turn @ link.origin_rotation,
+            axis=-link.axis if i == 1 else link.axis,
+            com=link.com + np.array([0.0, rng.uniform(-0.3, 0.3), 0.0]),
+            inertia=spin @ np.diag(rng.uniform(5.0, 60.0, 3)) @ spin.T,
+        ))
+    return replace(robot(), links=tuple(links))
+
+
+def test_planar_newton_euler_holds_off_the_plane_too():
+    """Out-of-plane offsets and products of inertia load the bearings only: τ still matches the
+    Lagrangian from 3D link frames and full inertia tensors."""
+    dyn = ArmDynamics(awkward_robot(), 88.2)
+    lim = robot().limits
+    for _ in range(5):
+        q = RNG.uniform(lim.lower, lim.upper)
+        qd, qdd = RNG.uniform(-1, 1, 3), RNG.uniform(-1, 1, 3)
+        tau = dyn.inverse_dynamics(q[None], qd[None], qdd[None])[0]
+        ref = lagrange_torque(dyn, q, qd, qdd)
+        np.testing.assert_allclose(tau, ref, rtol=1e-5, atol=1e-3 * np.abs(ref).max())
+
+
+def test_an_arm_out_of_its_plane_is_refused():
+    tilted = robot().links[1]
+    bad = replace(robot(), links=(robot().links[0], replace(tilted, axis=np.array([1.0, 0.0, 0.0])), robot().links[2]))
+    with pytest.raises(RobotDescriptionError, match="must be ±y"):
+        ArmDynamics(bad).inverse_dynamics(np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3)))
 
 
 def test_mass_matrix_identities():

@@ -1,7 +1,7 @@
 """Vectorised inverse dynamics of the arm and the path dynamics m(s), c(s), g(s).
 
-:class:`ArmDynamics` is recursive Newton–Euler over the URDF's inertials, with
-the payload as a point mass at ``payload_point`` merged into the bucket link.
+:class:`ArmDynamics` is Newton–Euler in the arm's plane over the URDF's inertials,
+with the payload as a point mass at ``payload_point`` merged into the bucket link.
 Anything with the same ``inverse_dynamics(q, qd, qdd)`` signature can stand in
 for it (the tests use an energy-based formulation).
 """
@@ -9,31 +9,16 @@ for it (the tests use an energy-based formulation).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from workbench.kinematics import axis_rotation
+from workbench.kinematics import PlanarArm
 from workbench.robot import Link, RobotModel
 
 Gravity = Literal["included", "compensated"]
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (K, 3) arrays, without np.cross's overhead."""
-    out = np.empty(a.shape)
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    np.subtract(a1 * b2, a2 * b1, out=out[:, 0])
-    np.subtract(a2 * b0, a0 * b2, out=out[:, 1])
-    np.subtract(a0 * b1, a1 * b0, out=out[:, 2])
-    return out
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """[v]× (3, 3): rows a (K, 3) give a × v = a @ [v]× and v × a = a @ [v]×ᵀ (one matmul each)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class InverseDynamics(Protocol):
@@ -60,7 +45,7 @@ def with_point_mass(link: Link, mass: float, point: npt.NDArray[np.float64]) -> 
 
 @dataclass(frozen=True)
 class ArmDynamics:
-    """Recursive Newton–Euler inverse dynamics of the arm with a payload.
+    """Inverse dynamics of the arm with a payload (Newton–Euler in the arm's plane).
 
     Attributes:
         robot: the arm.
@@ -76,43 +61,76 @@ class ArmDynamics:
         *rest, bucket = self.robot.links
         return (*rest, with_point_mass(bucket, self.payload_kg, self.robot.payload_point))
 
+    @cached_property
+    def _plane(self) -> _PlanarInertials:
+        arm = PlanarArm.from_robot(self.robot)  # checks that the arm moves in its x–z plane
+        links = self.links()
+        g = self.robot.gravity if self.with_gravity else np.zeros(3)
+        return _PlanarInertials(
+            arm=arm,
+            joint_offsets=np.array([0.0, *(complex(*v) for v in arm.vectors[:-1])]),
+            mass=np.array([link.mass for link in links]),
+            com=np.array([complex(link.com[0], link.com[2]) for link in links]),
+            inertia_yy=np.array([link.inertia[1, 1] for link in links]),
+            gravity=complex(g[0], g[2]),
+        )
+
     def inverse_dynamics(
         self, q: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], qdd: npt.NDArray[np.float64]
     ) -> npt.NDArray[np.float64]:
-        """Joint torques τ (K, n) in N·m for q, q̇, q̈ of shape (K, n) (rad, rad/s, rad/s²)."""
+        """Joint torques τ (K, n) in N·m for q, q̇, q̈ of shape (K, n) (rad, rad/s, rad/s²).
+
+        Newton–Euler in the arm's plane, points as complex numbers x + i·z of the base
+        frame. Every axis is ±y, so each link turns at φ̇ about y and the joint torque
+        is σ times the y moment about the joint of everything beyond it:
+        ``τ_i = σ_i Σ_{j≥i} [I_yy,j φ̈_j + Im(conj(c_j − p_i) m_j (c̈_j − g))]``.
+        (Gyroscopic terms ω × Iω have no y part when ω is along y; out-of-plane
+        offsets and products of inertia load the bearings, not the joints.)
+        """
         q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
-        k = len(q)
-        links = self.links()
-        g_first = self.robot.base_to_first[:3, :3].T @ self.robot.gravity
-        omega = np.zeros((k, 3))
-        alpha = np.zeros((k, 3))
-        # Base acceleration −g stands in for gravity acting on every link.
-        acc = np.broadcast_to(-g_first if self.with_gravity else np.zeros(3), (k, 3))
-        rots, forces, moments = [], [], []
-        for i, link in enumerate(links):
-            rot = link.origin_rotation @ axis_rotation(link.axis, q[:, i])  # parent ← child
-            rt = np.swapaxes(rot, 1, 2)
-            skew_p, skew_com, skew_axis = _skew(link.origin_translation), _skew(link.com), _skew(link.axis)
-            acc = np.einsum("kij,kj->ki", rt, acc + alpha @ skew_p + _cross(omega, omega @ skew_p))
-            w_parent = np.einsum("kij,kj->ki", rt, omega)
-            omega = w_parent + qd[:, i, None] * link.axis
-            alpha = np.einsum("kij,kj->ki", rt, alpha) + qdd[:, i, None] * link.axis + qd[:, i, None] * (w_parent @ skew_axis)
-            a_com = acc + alpha @ skew_com + _cross(omega, omega @ skew_com)
-            rots.append(rot)
-            forces.append(link.mass * a_com)
-            moments.append(alpha @ link.inertia.T + _cross(omega, omega @ link.inertia.T))
-        tau = np.zeros((k, len(links)))
-        f_child = n_child = None  # force and moment the child link exerts, in the child's frame
-        for i in reversed(range(len(links))):
-            link = links[i]
-            f, n = forces[i], moments[i] + forces[i] @ _skew(link.com).T
-            if f_child is not None:
-                f_next = np.einsum("kij,kj->ki", rots[i + 1], f_child)
-                n = n + np.einsum("kij,kj->ki", rots[i + 1], n_child) + f_next @ _skew(links[i + 1].origin_translation).T
-                f = f + f_next
-            f_child, n_child = f, n
-            tau[:, i] = n @ link.axis
+        plane = self._plane
+        arm = plane.arm
+        phi, w, dw = np.full(len(q), arm.theta0), 0.0, 0.0  # planar angle, rate, acceleration of the last link
+        p, ddp = complex(*arm.pivot), 0.0  # its joint (position, acceleration)
+        joints, moments, forces = [], [], []
+        for i in range(q.shape[1]):
+            lever = np.exp(1j * phi) * plane.joint_offsets[i]
+            p, ddp = p + lever, ddp + (1j * dw - w * w) * lever
+            phi = phi + arm.offsets[i] + arm.signs[i] * q[:, i]
+            w = w + arm.signs[i] * qd[:, i]
+            dw = dw + arm.signs[i] * qdd[:, i]
+            to_com = np.exp(1j * phi) * plane.com[i]
+            force = plane.mass[i] * (ddp + (1j * dw - w * w) * to_com - plane.gravity)
+            joints.append(p)
+            forces.append(force)
+            moments.append(plane.inertia_yy[i] * dw + (np.conj(p + to_com) * force).imag)  # y moment about the origin
+        tau = np.empty(q.shape)
+        force_beyond, moment_beyond = 0.0, 0.0
+        for i in reversed(range(q.shape[1])):
+            force_beyond, moment_beyond = force_beyond + forces[i], moment_beyond + moments[i]
+            tau[:, i] = arm.signs[i] * (moment_beyond - (np.conj(joints[i]) * force_beyond).imag)
         return tau
+
+
+@dataclass(frozen=True)
+class _PlanarInertials:
+    """What planar Newton–Euler needs of the arm; points and vectors as complex x + i·z.
+
+    Attributes:
+        arm: the kinematic reduction (pivot, θ0, βi, σi).
+        joint_offsets: (n,) each joint's origin in its parent link's frame (m; 0 for the first).
+        mass: (n,) link masses, the payload merged into the bucket (kg).
+        com: (n,) centre of mass in each link frame (m).
+        inertia_yy: (n,) inertia about the axis through the centre of mass (kg·m²).
+        gravity: gravity acceleration in the base frame (m/s²).
+    """
+
+    arm: PlanarArm
+    joint_offsets: npt.NDArray[np.complex128]
+    mass: npt.NDArray[np.float64]
+    com: npt.NDArray[np.complex128]
+    inertia_yy: npt.NDArray[np.float64]
+    gravity: complex
 
 
 @dataclass(frozen=True)

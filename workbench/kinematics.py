@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from workbench.robot import RobotDescriptionError, RobotModel
+from workbench.robot import Link, RobotDescriptionError, RobotModel
 
 
 def axis_rotation(axis: npt.NDArray[np.float64], angle: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -52,6 +52,29 @@ def tip_pose(robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.fl
     return np.stack([tip[:, 0], tip[:, 2], pitch], axis=1)
 
 
+def planar_angle(rotation: npt.NDArray[np.float64]) -> float:
+    """Angle (rad) in the x–z plane of a (3, 3) rotation about y: x + i·z turns by e^{iφ}.
+
+    Raises:
+        RobotDescriptionError: the rotation is not about y (the arm must stay in its plane).
+    """
+    r = rotation
+    if max(abs(r[1, 0]), abs(r[0, 1]), abs(r[1, 2]), abs(r[2, 1]), abs(r[1, 1] - 1.0)) > 1e-9:
+        raise RobotDescriptionError("the arm must move in the x-z plane (rotations about y only)")
+    return float(np.arctan2(r[2, 0], r[0, 0]))
+
+
+def joint_sign(link: Link) -> float:
+    """σ = +1 if the joint axis is (0, −1, 0), −1 if (0, 1, 0): the planar angle grows by σ·q.
+
+    Raises:
+        RobotDescriptionError: the axis is not ±y.
+    """
+    if not np.allclose(np.abs(link.axis), [0, 1, 0]):
+        raise RobotDescriptionError(f"joint axis of {link.name} must be ±y, is {link.axis}")
+    return float(-np.sign(link.axis[1]))
+
+
 @dataclass(frozen=True)
 class PlanarArm:
     """The chain reduced to the arm's plane, as the analytic IK needs it.
@@ -75,27 +98,29 @@ class PlanarArm:
 
     @classmethod
     def from_robot(cls, robot: RobotModel) -> PlanarArm:
-        def planar_angle(r: np.ndarray) -> float:
-            if not np.allclose([r[1, 0], r[0, 1], r[1, 2], r[2, 1], r[1, 1]], [0, 0, 0, 0, 1], atol=1e-9):
-                raise RobotDescriptionError("the arm must move in the x-z plane (rotations about y only)")
-            return float(np.arctan2(r[2, 0], r[0, 0]))
-
-        signs = []
-        for link in robot.links:
-            if not np.allclose(np.abs(link.axis), [0, 1, 0]):
-                raise RobotDescriptionError(f"joint axis of {link.name} must be ±y, is {link.axis}")
-            signs.append(-np.sign(link.axis[1]))
+        """The planar reduction of ``robot`` (cached per robot: IK, paths and dynamics ask often)."""
+        cached = _PLANAR_ARMS.get(id(robot))
+        if cached is not None and cached[0] is robot:
+            return cached[1]
+        signs = [joint_sign(link) for link in robot.links]
         ends = [link.origin_translation for link in robot.links[1:]] + [robot.tip]
         if any(abs(e[1]) > 1e-9 for e in ends):
             raise RobotDescriptionError("joint origins and the tip must lie in the x-z plane")
         offsets = [0.0] + [planar_angle(link.origin_rotation) for link in robot.links[1:]]
-        return cls(
+        arm = cls(
             pivot=robot.base_to_first[[0, 2], 3].copy(),
             theta0=planar_angle(robot.base_to_first[:3, :3]),
             offsets=np.array(offsets),
             signs=np.array(signs),
             vectors=np.array([[e[0], e[2]] for e in ends]),
         )
+        if len(_PLANAR_ARMS) > 16:  # a handful of robots per process; never grow without bound
+            _PLANAR_ARMS.clear()
+        _PLANAR_ARMS[id(robot)] = (robot, arm)
+        return arm
+
+
+_PLANAR_ARMS: dict[int, tuple[RobotModel, PlanarArm]] = {}  # id(robot) → (robot, its planar arm)
 
 
 @dataclass(frozen=True)
