@@ -194,3 +194,27 @@ def test_linearised_gaps_are_the_tangent_of_the_true_gaps():
     b = b_ref * np.concatenate([[1.0], rng.uniform(0.7, 1.3, n - 1), [1.0]])
     np.testing.assert_allclose(model.linearised_gap(b), model.gap_ref + model.gradient @ (b - b_ref), rtol=1e-12)
     assert (gap(b) >= model.linearised_gap(b) - 1e-15).all() and model.slack_of_linearisation(b, ds) > 0
+
+
+def test_jerk_excess_is_charged_to_the_sample_row_and_both_neighbours():
+    """tightened_jerk_scale against a plain loop over the samples, on seeded random clocks."""
+    from types import SimpleNamespace
+
+    from workbench.planner.pipeline import JERK_MARGIN, tightened_jerk_scale
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        grid_t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.01, 0.3, rng.integers(3, 40)))])
+        traj = SimpleNamespace(grid_t=grid_t, duration=grid_t[-1])
+        t = np.sort(rng.uniform(0.0, grid_t[-1], rng.integers(1, 200)))
+        ratio = rng.uniform(0.5, 1.5, (len(t), 3))
+        scale = rng.uniform(0.5, 1.0, (len(grid_t), 3))
+        expected = scale.copy()
+        excess = np.ones_like(scale)
+        mids = np.concatenate([[0.0], (grid_t[1:] + grid_t[:-1]) / 2, [grid_t[-1]]])
+        for tk, rk in zip(t, ratio):
+            row = min(max(int(np.searchsorted(mids, tk)) - 1, 0), len(scale) - 1)
+            for r in {max(row - 1, 0), row, min(row + 1, len(scale) - 1)}:
+                excess[r] = np.maximum(excess[r], rk)
+        expected[excess > 1] /= excess[excess > 1] / JERK_MARGIN
+        np.testing.assert_allclose(tightened_jerk_scale(scale, traj, t, ratio), expected, rtol=1e-15)

@@ -916,10 +916,11 @@ def solve(
     # that is feasible), else the rows near it join and the solve is repeated.
     screen = [] if warm_start is None else [np.maximum(np.asarray(warm_start, float)[1:-1] / beta, 0.0)]
     steps, rounds = 0, 0
+    profiles = _cold_profiles(problem, cap)
     while True:
         every = not screen or rounds == MAX_SCREENS
         rows = full_rows if every else full_rows.screened(screen, SCREEN_ROOM)
-        x0, solved, more, infeasible, note = _start(problem, obj, rows, cap, warm_start, beta)
+        x0, solved, more, infeasible, note = _start(obj, rows, profiles, warm_start, beta)
         steps += more
         if x0 is None and (every or infeasible):  # a relaxation that is infeasible proves it for all rows
             return SolveResult(None, "infeasible" if infeasible else "failed", steps, time.perf_counter() - start, note)
@@ -941,13 +942,13 @@ def solve(
     return SolveResult(b, status, steps, time.perf_counter() - start, message)
 
 
-def _start(problem: PlanningProblem, obj: _Objective, rows: _Rows, cap: np.ndarray, warm_start, beta: float):
-    """A strictly feasible x: the warm start pulled in, the scaled cold profile, or phase 1.
+def _start(obj: _Objective, rows: _Rows, profiles: list[np.ndarray], warm_start, beta: float):
+    """A strictly feasible x: the warm start pulled in, a scaled cold profile (of
+    :func:`_cold_profiles`), or phase 1.
 
     Returns (x or None, the rows to solve with (relaxed if they have no interior),
     phase-1 Newton steps, proven infeasible, note).
     """
-    profiles = _cold_profiles(problem, cap)
     shapes = profiles[1:2] if warm_start is not None else profiles  # a warm start mixes in only a little
     scaled = [x for x in (_scaled_into(rows, p, COLD_SHRINK) for p in shapes) if x is not None]
     steps, note = 0, ""

@@ -175,17 +175,20 @@ def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> Planni
 
 
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
-    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,).
+    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,, ascending).
 
     Row r spans the time between the midpoints of segments r−1 and r; a sample's
     excess is charged to its row and both neighbours (finite differences spread).
     """
     dt = np.diff(traj.grid_t)
     mids = np.concatenate([[0.0], traj.grid_t[:-1] + dt / 2, [traj.duration]])
-    rows = np.clip(np.searchsorted(mids, t) - 1, 0, len(scale) - 1)
-    excess = np.ones_like(scale)
-    for shift in (-1, 0, 1):
-        np.maximum.at(excess, np.clip(rows + shift, 0, len(scale) - 1), ratio)
+    rows = np.clip(np.searchsorted(mids, t) - 1, 0, len(scale) - 1)  # ascending, as t
+    own = np.ones_like(scale)  # per row, the largest excess of its own samples (1 if none)
+    first = np.flatnonzero(np.diff(rows, prepend=-1))  # where each row's run of samples starts
+    own[rows[first]] = np.maximum(np.maximum.reduceat(ratio, first, axis=0), 1.0)
+    excess = own.copy()
+    np.maximum(excess[1:], own[:-1], out=excess[1:])
+    np.maximum(excess[:-1], own[1:], out=excess[:-1])
     return scale / np.where(excess > 1.0, excess / JERK_MARGIN, 1.0)
 
 
@@ -316,8 +319,8 @@ def _plan_with(
         t = traj.clock(request.sample_rate_hz)
         ver = verify(robot, limits, t, traj.positions(t), request.payload_kg, request.gravity,
                      check_torque=not request.ignore_torque, check_jerk=request.jerk)
-        where = [replace(v, s=float(traj.path_state(np.array([v.time_s]))[0][0])) for v in ver.violations]
-        return traj, t, replace(ver, violations=where)
+        s_at = traj.path_state(np.array([v.time_s for v in ver.violations]))[0]
+        return traj, t, replace(ver, violations=[replace(v, s=float(x)) for v, x in zip(ver.violations, s_at)])
 
     current = problem
     scale = np.ones((problem.n_segments + 1, robot.dof))
