@@ -15,27 +15,23 @@ import numpy.typing as npt
 from workbench.robot import Link, RobotDescriptionError, RobotModel
 
 
-def axis_rotation(axis: npt.NDArray[np.float64], angle: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Rotation matrices about a unit ``axis`` (3,) by ``angle`` (K,): shape (K, 3, 3)."""
-    angle = np.asarray(angle, float)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * k + (1 - c) * (k @ k)
-
-
 def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
     """World rotations (K, n, 3, 3) and origins (K, n, 3) of every moving link for q (K, n)."""
     q = np.atleast_2d(np.asarray(q, float))
-    k = len(q)
-    rot = np.broadcast_to(robot.base_to_first[:3, :3], (k, 3, 3))
-    pos = np.broadcast_to(robot.base_to_first[:3, 3], (k, 3))
-    rots, poss = [], []
+    k, n = q.shape
+    rots, poss = np.empty((k, n, 3, 3)), np.empty((k, n, 3))
+    rot, pos = robot.base_to_first[:3, :3], robot.base_to_first[:3, 3]  # constant until the first joint
     for i, link in enumerate(robot.links):
         pos = pos + rot @ link.origin_translation
-        rot = rot @ link.origin_rotation @ axis_rotation(link.axis, q[:, i])
-        rots.append(rot)
-        poss.append(pos)
-    return np.stack(rots, axis=1), np.stack(poss, axis=1)
+        # origin · Rot(axis, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues), no per-sample product
+        skew = np.array([[0, -link.axis[2], link.axis[1]], [link.axis[2], 0, -link.axis[0]], [-link.axis[1], link.axis[0], 0]])
+        terms = [link.origin_rotation, link.origin_rotation @ skew, link.origin_rotation @ skew @ skew]
+        if rot.ndim == 2:
+            terms = [rot @ term for term in terms]
+        turn = terms[0] + np.sin(q[:, i])[:, None, None] * terms[1] + (1 - np.cos(q[:, i]))[:, None, None] * terms[2]
+        rot = turn if rot.ndim == 2 else rot @ turn
+        rots[:, i], poss[:, i] = rot, pos
+    return rots, poss
 
 
 def bucket_point(robot: RobotModel, q: npt.NDArray[np.float64], point: npt.NDArray[np.float64]) -> np.ndarray:

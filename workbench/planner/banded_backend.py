@@ -877,8 +877,8 @@ def _cold_profiles(problem: PlanningProblem, cap: np.ndarray) -> list[np.ndarray
     (ṡ² ∝ s^{4/3}), which the jerk rows at both ends favour. Smooth, because a
     scaled-down kinked profile has large jerk at the kinks.
     """
-    shape = np.sin(np.pi * problem.s[1:-1])
-    return [np.median(cap) * shape**p for p in (1.0, 4 / 3, 2.0)]
+    shape, typical = np.sin(np.pi * problem.s[1:-1]), float(np.median(cap))
+    return [typical * shape**p for p in (1.0, 4 / 3, 2.0)]
 
 
 def solve(
