@@ -34,7 +34,7 @@ import viser
 from workbench.app.view import task_to_world
 from workbench.app.workbench import Workbench
 from workbench.config import load_scenario
-from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS, find_chromium
+from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS, NOTICE_WAIT_S, find_chromium
 
 # Watches the page's text: records when the readout first matches what is awaited, and counts
 # the distinct readouts (the text from "Duration:" on) it shows.
@@ -96,6 +96,13 @@ def main(argv: list[str] | None = None) -> int:
             page.get_by_text("Duration:").first.wait_for(timeout=120_000)
             page.evaluate(OBSERVER_JS)
             wb.wait_analysis(600)
+            # The "Software WebGL rendering detected" notice comes a moment after connecting; while it
+            # is up SwiftShader draws ~1 frame/s (first reps of 0.5–5 s). Wait for it to be closed.
+            deadline = time.monotonic() + NOTICE_WAIT_S
+            while time.monotonic() < deadline and not page.evaluate("() => !!window.__softwareNotice"):
+                time.sleep(0.1)
+            page.evaluate(CLOSE_NOTICES_JS)
+            page.locator(".mantine-Notification-root").first.wait_for(state="detached", timeout=60_000)
             x0, z0, _ = request.waypoints[1]
             steps, releases = [], []
             for rep in range(args.reps):

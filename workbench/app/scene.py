@@ -165,6 +165,11 @@ class SceneView:
         self._bucket_length = bucket_length
         scene = server.scene
         scene.set_up_direction("+z")
+        # No shadow maps: viser's default light renders 3 cascaded 1024² shadow maps every frame
+        # and samples them per pixel. In headless Chromium (software WebGL, 1600×900) a frame went
+        # 250–280 → 110–140 ms, and the page applies a new plan only after the frame in flight
+        # (drag step → preview on the page 256/263 → 155/168 ms). The ground shadow was faint.
+        scene.configure_default_lights(cast_shadow=False)
         scene.add_grid(
             "/ground",
             width=24.0,
@@ -175,7 +180,6 @@ class SceneView:
             section_size=1.0,
             plane_color=(150, 130, 100),
             plane_opacity=0.25,
-            shadow_opacity=0.2,
             fade_distance=25.0,
         )
         self.robot = _Urdf(server, load_urdf(urdf_path), "/excavator", joint_names)
