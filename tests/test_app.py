@@ -7,6 +7,7 @@ and read back its state and the viser handles it writes.
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import signal
@@ -22,7 +23,7 @@ import pytest
 
 from workbench.app import state as st
 from workbench.app.playback import Clock
-from workbench.app.plots import plot_arrays
+from workbench.app.plots import MAX_POINTS, peak_decimate, plot_arrays
 from workbench.app.replanner import Replanner
 from workbench.app.scene import FAULT_COLOR
 from workbench.app.server import is_loopback, url_for
@@ -60,7 +61,8 @@ def test_first_plan_is_on_screen_at_start(make_workbench, lift_request):
     assert "jerk-loop iterations" in wb.panels.readout.content
     data = plot_data(wb)
     assert set(data) == {"velocity", "acceleration", "jerk", "effort"}
-    assert all(len(d) == 14 and len(d[0]) == len(wb.view.t) for d in data.values())
+    shown = math.ceil(len(wb.view.t) / math.ceil(len(wb.view.t) / MAX_POINTS))  # every sample, or each bin's peak
+    assert all(len(d) == 14 and len(d[0]) == shown for d in data.values())
     assert not wb.panels.busy.visible
     assert wb.panels.status.content.startswith("Ready")
     assert wb.panels.time.max == pytest.approx(round(wb.view.duration, 2))
@@ -235,8 +237,9 @@ def test_reference_pins_the_plan_for_plots_and_deltas(make_workbench, lift_reque
     dt = float(re.search(r"ΔT ([+-]\d+\.\d+) s", content).group(1))
     assert dt == pytest.approx(wb.view.duration - ref.duration, abs=0.006)
     data = plot_data(wb)["velocity"]
-    k = len(ref.t)
-    assert np.allclose(data[4][:k], ref.series["velocity"][:, 0])  # ghost traces of the reference
+    stride = round((data[0][1] - data[0][0]) * ref.rate_hz)  # samples per plotted point
+    ghost = peak_decimate(ref.series["velocity"], stride)[:, 0]
+    assert np.allclose(data[4][: len(ghost)], ghost)  # ghost traces of the reference
     assert wb.plots.handles["velocity"].series[4]["show"] is True
     wb.clear_reference()
     assert wb.reference is None and "vs reference" not in wb.panels.readout.content

@@ -30,8 +30,10 @@ TITLES = {
     "jerk": "Joint jerk (rad/s³)",
     "effort": "Joint torque (N·m)",
 }
-MAX_POINTS = 1000
-"""Points per series sent to the browser; longer plans keep each bin's largest magnitude."""
+MAX_POINTS = 500
+"""Points per series sent to the browser; longer plans keep each bin's largest magnitude.
+The plots are ~410 px wide in 1280–1600 px windows: 500 points draw every pixel column
+(under two device pixels per point on a 2× display) for half the data and drawing of 1000."""
 
 
 def _padded(values: npt.NDArray[np.float64], length: int) -> npt.NDArray[np.float64]:
@@ -44,7 +46,7 @@ def _padded(values: npt.NDArray[np.float64], length: int) -> npt.NDArray[np.floa
     return out
 
 
-def _peak_decimate(values: npt.NDArray[np.float64], stride: int) -> npt.NDArray[np.float64]:
+def peak_decimate(values: npt.NDArray[np.float64], stride: int) -> npt.NDArray[np.float64]:
     """(K, n) → (ceil(K/stride), n): per bin and column the sample of largest magnitude."""
     if stride <= 1:
         return values
@@ -79,8 +81,8 @@ def plot_arrays(
     ref = _on_clock(reference, kind, rate) if reference is not None else np.zeros((0, cur.shape[1]))
     k = max(len(cur), len(ref))
     stride = max(1, math.ceil(k / max_points))
-    cur_d = _peak_decimate(_padded(cur, k), stride)
-    ref_d = _peak_decimate(_padded(ref, k), stride)
+    cur_d = peak_decimate(_padded(cur, k), stride)
+    ref_d = peak_decimate(_padded(ref, k), stride)
     m = len(cur_d)
     x = np.arange(m) * (stride / rate)
     limit = current.limits[kind]
