@@ -90,16 +90,18 @@ class ArmDynamics:
         q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
         plane = self._plane
         arm = plane.arm
-        phi, w, dw = np.full(len(q), arm.theta0), 0.0, 0.0  # planar angle, rate, acceleration of the last link
-        p, ddp = complex(*arm.pivot), 0.0  # its joint (position, acceleration)
+        # The last link's planar angle, its e^{iφ}, rate and acceleration; its joint's position and acceleration.
+        phi, turn, w, dw = arm.theta0, np.exp(1j * arm.theta0), 0.0, 0.0
+        p, ddp = complex(*arm.pivot), 0.0
         joints, moments, forces = [], [], []
         for i in range(q.shape[1]):
-            lever = np.exp(1j * phi) * plane.joint_offsets[i]
+            lever = turn * plane.joint_offsets[i]
             p, ddp = p + lever, ddp + (1j * dw - w * w) * lever
             phi = phi + arm.offsets[i] + arm.signs[i] * q[:, i]
+            turn = np.exp(1j * phi)
             w = w + arm.signs[i] * qd[:, i]
             dw = dw + arm.signs[i] * qdd[:, i]
-            to_com = np.exp(1j * phi) * plane.com[i]
+            to_com = turn * plane.com[i]
             force = plane.mass[i] * (ddp + (1j * dw - w * w) * to_com - plane.gravity)
             joints.append(p)
             forces.append(force)

@@ -953,7 +953,7 @@ def _start(obj: _Objective, rows: _Rows, profiles: list[np.ndarray], warm_start,
     scaled = [x for x in (_scaled_into(rows, p, COLD_SHRINK) for p in shapes) if x is not None]
     steps, note = 0, ""
     if scaled:
-        cold = min(scaled, key=obj.value)  # the scaled profile of least cost
+        cold = scaled[0] if len(scaled) == 1 else min(scaled, key=obj.value)  # the scaled profile of least cost
     else:  # some row fails at b → 0 (|g| ≥ τ̄ somewhere): search for an interior point
         cold, steps, lower, least = _phase_one(rows, profiles[0])
         if cold is None and lower <= RELAX and least < RELAX / 2:
