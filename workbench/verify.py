@@ -137,14 +137,14 @@ def verify(
     values = {"velocity": qd, "acceleration": qdd, "jerk": qddd, "effort": tau}
     peaks, ratios, violations = {}, {}, []
     for kind, value in values.items():
-        mag = np.abs(value)
+        mag = np.ascontiguousarray(np.abs(value).T)  # (n, K): reducing rows is ~10× faster than (K, n) over axis 0
         limit = getattr(limits, kind)
-        peaks[kind] = mag.max(axis=0)
+        peaks[kind] = mag.max(axis=1)
         ratios[kind] = peaks[kind] / limit
         if (kind == "effort" and not check_torque) or (kind == "jerk" and not check_jerk):
             continue
         for j in np.flatnonzero(ratios[kind] > 1 + LIMIT_TOLERANCE):
-            k = int(np.argmax(mag[:, j]))
+            k = int(np.argmax(mag[j]))
             violations.append(Violation(kind, robot.joint_names[j], float(ratios[kind][j]), float(t[k])))
     path_err, pitch_err = (0.0, 0.0) if curve is None else path_deviation(robot, q, curve)
     # From rest with |q̈| ≤ A, the central difference at the first sample is ≤ A h/4.
