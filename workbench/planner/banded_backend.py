@@ -65,6 +65,7 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -119,9 +120,6 @@ class _Block:
         keep: (J, P) rows that have an interior coefficient, or None for all.
         offset: index of the block's first row in the row vector.
         size: rows per side (J·P, or the kept ones).
-        both: (2, W, J, P) coef and |coef|.
-        prods: (W(W+1)/2, J, P) coef[p]·coef[q] for p ≤ q in the order of ``pairs``.
-        pairs: the (p, q) of ``prods``.
     """
 
     first: int
@@ -130,9 +128,23 @@ class _Block:
     keep: npt.NDArray[np.bool_] | None
     offset: int
     size: int
-    both: npt.NDArray[np.float64]
-    prods: npt.NDArray[np.float64]
-    pairs: tuple[tuple[int, int], ...]
+
+    # For the numpy iterations only (the compiled kernel reads the flat rows), so made when asked.
+    @cached_property
+    def pairs(self) -> tuple[tuple[int, int], ...]:
+        """The (p, q), p ≤ q, of :attr:`prods`."""
+        n_w = self.coef.shape[0]
+        return tuple((p, q) for p in range(n_w) for q in range(p, n_w))
+
+    @cached_property
+    def prods(self) -> npt.NDArray[np.float64]:
+        """(W(W+1)/2, J, P) coef[p]·coef[q] in the order of :attr:`pairs`."""
+        return np.stack([self.coef[p] * self.coef[q] for p, q in self.pairs])
+
+    @cached_property
+    def both(self) -> npt.NDArray[np.float64]:
+        """(2, W, J, P) coef and |coef|."""
+        return np.stack([self.coef, np.abs(self.coef)])
 
     def rows_of(self, v: npt.NDArray[np.float64], add: bool = False) -> npt.NDArray[np.float64]:
         """Per-row values v (K,) of the block as (J, P), the two sides combined: ``v₊ − v₋``
@@ -215,10 +227,7 @@ class _Rows:
                 rhs.append(side[keep] if keep is not None else side.ravel())
             if n_w == 3 and np.any(coef[2] != 0):
                 width = 3
-            pairs = tuple((p, q) for p in range(n_w) for q in range(p, n_w))
-            prods = np.stack([coef[p] * coef[q] for p, q in pairs])
-            both = np.stack([coef, np.abs(coef)])
-            blocks.append(_Block(first, coef, sides, keep, offset, size, both, prods, pairs))
+            blocks.append(_Block(first, coef, sides, keep, offset, size))
             offset += sides * size
         rhs = np.concatenate(rhs)
         floor = np.zeros(len(rhs), bool)
