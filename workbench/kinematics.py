@@ -173,6 +173,7 @@ def inverse_kinematics(robot: RobotModel, targets: npt.NDArray[np.float64], elbo
     best_q = np.full((len(targets), 3), np.nan)
     best_ok = np.zeros(len(targets), bool)
     reasons = [""] * len(targets)
+    refused = np.zeros(len(targets), bool)  # a branch gave a reason
     for branch in branches:
         gamma = branch * np.arccos(np.clip(cos_g, -1, 1))
         psi1 = np.arctan2(r[:, 1], r[:, 0]) - np.arctan2(l2 * np.sin(gamma), l1 + l2 * np.cos(gamma))
@@ -199,11 +200,12 @@ def inverse_kinematics(robot: RobotModel, targets: npt.NDArray[np.float64], elbo
                     f"needs {robot.joint_names[j]} = {np.degrees(q[k, j]):.2f}° outside "
                     f"[{np.degrees(lim.lower[j]):.2f}°, {np.degrees(lim.upper[j]):.2f}°]"
                 )
+                refused[k] = True
     for k in np.flatnonzero(~reach_ok):
         reasons[k] = (
             f"out of reach: the bucket joint would be {dist[k]:.3f} m from the boom pivot, "
             f"the arm reaches {abs(l1 - l2):.3f}–{l1 + l2:.3f} m"
         )
-    for k in np.flatnonzero(best_ok):
+    for k in np.flatnonzero(best_ok & refused):  # the other branch reached it
         reasons[k] = ""
     return IKResult(q=best_q, ok=best_ok, reasons=reasons)
