@@ -48,7 +48,7 @@ def tip_pose(robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.fl
     return np.stack([tip[:, 0], tip[:, 2], pitch], axis=1)
 
 
-def planar_angle(rotation: npt.NDArray[np.float64]) -> float:
+def _planar_angle(rotation: npt.NDArray[np.float64]) -> float:
     """Angle (rad) in the x–z plane of a (3, 3) rotation about y: x + i·z turns by e^{iφ}.
 
     Raises:
@@ -60,7 +60,7 @@ def planar_angle(rotation: npt.NDArray[np.float64]) -> float:
     return float(np.arctan2(r[2, 0], r[0, 0]))
 
 
-def joint_sign(link: Link) -> float:
+def _joint_sign(link: Link) -> float:
     """σ = +1 if the joint axis is (0, −1, 0), −1 if (0, 1, 0): the planar angle grows by σ·q.
 
     Raises:
@@ -98,14 +98,17 @@ class PlanarArm:
         cached = _PLANAR_ARMS.get(id(robot))
         if cached is not None and cached[0] is robot:
             return cached[1]
-        signs = [joint_sign(link) for link in robot.links]
+        first = robot.links[0]
+        if np.any(first.origin_translation != 0) or np.any(first.origin_rotation != np.eye(3)):
+            raise RobotDescriptionError("the first joint's origin must be folded into base_to_first")
+        signs = [_joint_sign(link) for link in robot.links]
         ends = [link.origin_translation for link in robot.links[1:]] + [robot.tip]
         if any(abs(e[1]) > 1e-9 for e in ends):
             raise RobotDescriptionError("joint origins and the tip must lie in the x-z plane")
-        offsets = [0.0] + [planar_angle(link.origin_rotation) for link in robot.links[1:]]
+        offsets = [0.0] + [_planar_angle(link.origin_rotation) for link in robot.links[1:]]
         arm = cls(
             pivot=robot.base_to_first[[0, 2], 3].copy(),
-            theta0=planar_angle(robot.base_to_first[:3, :3]),
+            theta0=_planar_angle(robot.base_to_first[:3, :3]),
             offsets=np.array(offsets),
             signs=np.array(signs),
             vectors=np.array([[e[0], e[2]] for e in ends]),
