@@ -175,7 +175,7 @@ def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> Planni
 
 
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
-    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,, ascending).
+    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,), ascending.
 
     Row r spans the time between the midpoints of segments r−1 and r; a sample's
     excess is charged to its row and both neighbours (finite differences spread).
