@@ -1,0 +1,31 @@
+"""The benchmarks still run against the current code (tiny grids, one run: not a timing)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def run(script: str, *args: str) -> str:
+    done = subprocess.run([sys.executable, str(BENCHMARKS / script), *args], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def test_bench_plan_prints_a_verified_plan_per_eta():
+    out = run("bench_plan.py", "--grids", "60", "--runs", "1", "--backends", "banded")
+    rows = [line.split() for line in out.splitlines() if line.strip().startswith("banded")]
+    assert [row[2] for row in rows] == ["1.0", "0.5", "0.0"]
+    assert all(row[4] == "True" for row in rows)  # verified
+
+
+@pytest.mark.parametrize("extra", [(), ("--kernel-only",)])
+def test_bench_backends_prints_its_tables(extra):
+    out = run("bench_backends.py", "--grids", "60", "--etas", "0.5", "--runs", "1", "--large", "60", *extra)
+    if not extra:
+        assert "banded/clarabel" in out and "banded/toppra" in out
+    kernel_table = out[out.index("numpy vs the C kernel") :]
+    assert "the C kernel is not built" in kernel_table or kernel_table.count(" 60  0.5 jerk") == 2
