@@ -11,7 +11,11 @@ in the page):
 - **release**: ``end`` → the page shows the full plan;
 - **continuous drag**: ``update`` events at 30 Hz for a few seconds; how many
   different plan readouts the page shows per second (each is a plan drawn: a
-  count from below, as two plans could read alike).
+  count from below, as two plans could read alike), and the time the page's
+  main thread ran scripts meanwhile (message handling, React, the plots, the
+  scene graph; Chrome's ``ScriptDuration``), per second and per plan shown. That
+  is what the page itself costs, with or without a GPU: with a GPU, frames are
+  short and the latency is the server's time plus about this.
 
 Playback keeps running, as for a user. Headless Chromium draws WebGL in software
 (SwiftShader) on the same cores as the server, so the figures grow with the
@@ -61,6 +65,12 @@ def timed_in_page(page, awaited: str, action) -> float:
     action()
     page.wait_for_function("() => window.__seenAt !== null", polling=2, timeout=120_000)
     return (page.evaluate("() => window.__seenAt") - start_ms) / 1000
+
+
+def page_script_seconds(cdp) -> float:
+    """Seconds the page's main thread has spent running scripts so far (Chrome's own accounting)."""
+    metrics = {m["name"]: m["value"] for m in cdp.send("Performance.getMetrics")["metrics"]}
+    return metrics["ScriptDuration"]
 
 
 def summary(values: list[float]) -> str:
@@ -121,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
 
             wb.drag_waypoint(1, task_to_world([[x0, z0, 0.0]])[0], "start")
             before = page.evaluate("() => window.__readouts")
+            cdp = page.context.new_cdp_session(page)
+            cdp.send("Performance.enable")
+            scripts_before = page_script_seconds(cdp)
             t_end, i = time.perf_counter() + args.drag_seconds, 0
             while time.perf_counter() < t_end:
                 phase = 2 * np.pi * i / 90
@@ -129,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
                 i += 1
                 time.sleep(1 / 30)
             shown = page.evaluate("() => window.__readouts") - before
+            scripts = page_script_seconds(cdp) - scripts_before
             wb.drag_waypoint(1, task_to_world([[x, z, 0.0]])[0], "end")
             browser.close()
     finally:
@@ -138,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  drag step → preview on the page:  {summary(steps)}")
     print(f"  release → full plan on the page:  {summary(releases)}")
     print(f"  continuous drag at 30 Hz:         {shown / args.drag_seconds:.1f} plans shown/s ({i} updates sent)")
+    print(f"    page scripts meanwhile:          {1000 * scripts / args.drag_seconds:.0f} ms/s, "
+          f"{1000 * scripts / max(shown, 1):.0f} ms per plan shown")
     return 0
 
 
