@@ -282,6 +282,28 @@ def test_playback_poses_the_robot_and_moves_the_cursor(make_workbench, lift_requ
     assert wb.clock.playing and wb.clock.t > 1.5
 
 
+def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_request):
+    """During playback the cursor redraws the plots 4 times a second, but not while a waypoint is
+    dragged (each preview redraws them); after the release it moves again."""
+    wb = make_workbench(fast(lift_request, jerk=False))
+    if not wb.clock.playing:
+        wb.toggle_play()
+    before = wb.plots.updates
+    time.sleep(1.0)
+    assert wb.plots.updates - before >= 2  # the cursor moves
+    x, z, _ = wb.state.request.waypoints[1]
+    wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "start")
+    assert wb.wait_idle(TIMEOUT)
+    before = wb.plots.updates
+    time.sleep(1.0)
+    assert wb.plots.updates == before and wb.clock.playing
+    wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "end")
+    assert wb.wait_idle(TIMEOUT)
+    before = wb.plots.updates
+    time.sleep(1.0)
+    assert wb.plots.updates - before >= 2
+
+
 # -- the parts -----------------------------------------------------------------------------
 
 

@@ -498,10 +498,13 @@ class Workbench:
             self.plots.show(view, self.reference, self.clock.t)
         self.panels.readout.content = readout_markdown(view, self.joint_labels, self.reference)
 
+    def _dragging_now(self) -> bool:
+        """A waypoint is being dragged (a lost "end" counts for ``DRAG_STALE_S``)."""
+        return self._dragging is not None and time.monotonic() - self._last_drag_s < DRAG_STALE_S
+
     def _user_busy(self) -> bool:
-        """The analyses wait: a plan is under way, or a waypoint is being dragged (a lost "end" counts for 2 s)."""
-        dragging = self._dragging is not None and time.monotonic() - self._last_drag_s < DRAG_STALE_S
-        return self.replanner.busy or dragging
+        """The analyses wait: a plan is under way, or a waypoint is being dragged."""
+        return self.replanner.busy or self._dragging_now()
 
     def _on_front(self, front: Front) -> None:
         """A new or grown trade-off front (analyst thread)."""
@@ -525,7 +528,9 @@ class Workbench:
         if now - self._last_cursor >= CURSOR_PERIOD_S or not self.clock.playing:
             self._last_cursor = now
             self.panels.time.value = round(t, 2)
-            if self.plots is not None:
+            # While dragging, each preview redraws the plots with the cursor; moving it in between
+            # would resend all four plots' data (~0.25 MB) 4 times a second on top.
+            if self.plots is not None and not self._dragging_now():
                 self.plots.set_cursor(t)
 
     # -- internals: notifications -----------------------------------------------------------
