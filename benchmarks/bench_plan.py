@@ -1,12 +1,14 @@
 """Plan time of the full pipeline (path → verified trajectory), next to toppra and the one-pass baseline.
 
-Usage: python benchmarks/bench_plan.py [--runs 5] [--grids 250,1000] [--backends banded,clarabel]
+Usage: python benchmarks/bench_plan.py [--runs 5] [--grids 250,1000] [--backends banded,clarabel] [--drag-steps 64]
 
-For each grid and η₁ it prints the median wall time of `plan()` (jerk-limited, SCP
-loop, verified), its jerk-loop passes and solves, the median time of the paper's
-one-pass baseline on the same path, and toppra's time-optimal solve (velocity and
-acceleration only, no jerk, no energy) on the same joint path and limits. Medians
-over --runs runs; the machine is shared, so compare ratios within one run.
+For each grid and η₁ it prints the median wall time of `plan()` from scratch
+(jerk-limited, SCP loop, verified), its jerk-loop passes and solves, the median
+time of the paper's one-pass baseline on the same path, and toppra's time-optimal
+solve (velocity and acceleration only, no jerk, no energy) on the same joint path
+and limits. Medians over --runs runs; the machine is shared, so compare ratios
+within one run. A second table times the plans of a drag, each warm-started from
+the previous one (:class:`WarmPlanner`, as the workbench's previews).
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ import argparse
 import statistics
 import time
 
+import numpy as np
+
 from workbench.config import load_scenario
-from workbench.planner.pipeline import plan
+from workbench.planner.pipeline import WarmPlanner, plan
 from workbench.robot import load_robot
 from workbench.toppra_reference import toppra_problem
 
@@ -38,11 +42,33 @@ def median_plan(request, robot, backend, runs):
     return statistics.median(times), out
 
 
+def drag_plans(request, robot, backend, steps):
+    """Plans of a drag, as the workbench's previews make them: waypoint 2 moved along a 4 cm circle
+    in ``steps`` steps, each plan warm-started from the last (:class:`WarmPlanner`).
+
+    Returns (median s, 90th percentile s, mean solves per plan, every plan verified).
+    """
+    planner = WarmPlanner(robot)
+    planner(request, backend)
+    times, solves, verified = [], [], True
+    for i in range(steps):
+        waypoints = np.array(request.waypoints)
+        phase = 2 * np.pi * i / steps
+        waypoints[1, :2] += 0.04 * np.array([np.cos(phase) - 1, np.sin(phase)])
+        start = time.perf_counter()
+        out = planner(request.updated(waypoints=waypoints.tolist()), backend)
+        times.append(time.perf_counter() - start)
+        solves.append(out.solver.solves)
+        verified &= out.ok
+    return statistics.median(times), float(np.percentile(times, 90)), float(np.mean(solves)), verified
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--grids", default="250,1000")
     parser.add_argument("--backends", default="banded,clarabel", help="comma-separated back ends, side by side")
+    parser.add_argument("--drag-steps", type=int, default=64, help="warm-started plans of the drag table (0: none)")
     args = parser.parse_args()
     robot = load_robot()
     lift = load_scenario("lift")
@@ -58,6 +84,13 @@ def main() -> None:
             print(f"{backend:>8} {grid:5d} {eta:4.1f} {t_plan:8.3f} {str(out.ok):>8} {out.time_s:7.3f} "
                   f"{out.solver.scp_iterations:6d} {out.solver.solves:6d} {t_one:10.3f} {one.time_s:7.3f} "
                   f"{str(one.verification.passed if one.verification else False):>5} {t_top:9.4f} {t_plan / t_top:11.1f}")
+    if args.drag_steps:
+        print(f"\nwarm-started plans of a drag (waypoint 2 along a 4 cm circle, {args.drag_steps} steps), η₁ = 0.5")
+        print(f"{'backend':>8} {'grid':>5} {'median s':>9} {'p90 s':>7} {'solves':>6} {'verified':>8}")
+        for grid in (int(g) for g in args.grids.split(",")):
+            for backend in args.backends.split(","):
+                med, p90, solves, ok = drag_plans(lift.updated(grid=grid, eta=0.5), robot, backend, args.drag_steps)
+                print(f"{backend:>8} {grid:5d} {med:9.4f} {p90:7.4f} {solves:6.2f} {str(ok):>8}")
 
 
 if __name__ == "__main__":
