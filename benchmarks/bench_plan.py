@@ -81,16 +81,16 @@ def main() -> None:
             t_plan, out = median_plan(request, robot, backend, args.runs)
             t_one, one = median_plan(request.updated(jerk_method="one-pass"), robot, backend, args.runs)
             t_top = statistics.median([toppra_solve_time(out.path, out.limits, grid) for _ in range(args.runs + 1)][1:])
-            print(f"{backend:>8} {grid:5d} {eta:4.1f} {t_plan:8.3f} {str(out.ok):>8} {out.time_s:7.3f} "
+            print(f"{backend:>8} {grid:5d} {eta:4.1f} {t_plan:8.3f} {out.ok!s:>8} {out.time_s:7.3f} "
                   f"{out.solver.scp_iterations:6d} {out.solver.solves:6d} {t_one:10.3f} {one.time_s:7.3f} "
-                  f"{str(one.verification.passed if one.verification else False):>5} {t_top:9.4f} {t_plan / t_top:11.1f}")
+                  f"{one.verification.passed if one.verification else False!s:>5} {t_top:9.4f} {t_plan / t_top:11.1f}")
     if args.drag_steps:
         print(f"\nwarm-started plans of a drag (waypoint 2 along a 4 cm circle, {args.drag_steps} steps), η₁ = 0.5")
         print(f"{'backend':>8} {'grid':>5} {'median s':>9} {'p90 s':>7} {'solves':>6} {'verified':>8}")
         for grid in (int(g) for g in args.grids.split(",")):
             for backend in args.backends.split(","):
                 med, p90, solves, ok = drag_plans(lift.updated(grid=grid, eta=0.5), robot, backend, args.drag_steps)
-                print(f"{backend:>8} {grid:5d} {med:9.4f} {p90:7.4f} {solves:6.2f} {str(ok):>8}")
+                print(f"{backend:>8} {grid:5d} {med:9.4f} {p90:7.4f} {solves:6.2f} {ok!s:>8}")
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from workbench.app import state as st
+from workbench.app import workbench as workbench_module
 from workbench.app.playback import Clock
 from workbench.app.plots import MAX_POINTS, peak_decimate, plot_arrays
 from workbench.app.replanner import Replanner
@@ -282,9 +283,10 @@ def test_playback_poses_the_robot_and_moves_the_cursor(make_workbench, lift_requ
     assert wb.clock.playing and wb.clock.t > 1.5
 
 
-def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_request):
+def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_request, monkeypatch):
     """During playback the cursor redraws the plots 4 times a second, but not while a waypoint is
     dragged (each preview redraws them); after the release it moves again."""
+    monkeypatch.setattr(workbench_module, "DRAG_STALE_S", 60.0)  # a slow machine must not end the drag
     wb = make_workbench(fast(lift_request, jerk=False))
     if not wb.clock.playing:
         wb.toggle_play()
@@ -295,8 +297,11 @@ def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_requ
     wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "start")
     assert wb.wait_idle(TIMEOUT)
     before = wb.plots.updates
+    wb.drag_waypoint(1, task_to_world([[x + 0.02, z, 0]])[0], "update")
+    assert wb.wait_idle(TIMEOUT)
+    assert wb.plots.updates == before + 1  # the preview, with the cursor where playback is
     time.sleep(1.0)
-    assert wb.plots.updates == before and wb.clock.playing
+    assert wb.plots.updates == before + 1 and wb.clock.playing
     wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "end")
     assert wb.wait_idle(TIMEOUT)
     before = wb.plots.updates

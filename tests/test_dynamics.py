@@ -79,8 +79,9 @@ def test_rnea_matches_lagrangian_formulation(payload):
 
 
 def awkward_robot():
-    """The excavator with what a planar model might get wrong: centres of mass off the plane,
-    full (rotated) inertia tensors, joint origins turned about y, a flipped joint axis."""
+    """The excavator with what a planar model might get wrong: the boom frame turned about y,
+    gravity with x and y parts, centres of mass off the plane, full (rotated) inertia tensors,
+    joint origins turned about y, a flipped joint axis."""
     rng = np.random.default_rng(11)
     links = []
     for i, link in enumerate(robot().links):
@@ -93,7 +94,9 @@ def awkward_robot():
             com=link.com + np.array([0.0, rng.uniform(-0.3, 0.3), 0.0]),
             inertia=spin @ np.diag(rng.uniform(5.0, 60.0, 3)) @ spin.T,
         ))
-    return replace(robot(), links=tuple(links))
+    base = robot().base_to_first.copy()
+    base[:3, :3] = Rotation.from_rotvec([0.0, 0.7, 0.0]).as_matrix() @ base[:3, :3]
+    return replace(robot(), links=tuple(links), base_to_first=base, gravity=np.array([1.3, 2.0, -9.5]))
 
 
 def test_planar_newton_euler_holds_off_the_plane_too():
@@ -107,6 +110,13 @@ def test_planar_newton_euler_holds_off_the_plane_too():
         tau = dyn.inverse_dynamics(q[None], qd[None], qdd[None])[0]
         ref = lagrange_torque(dyn, q, qd, qdd)
         np.testing.assert_allclose(tau, ref, rtol=1e-5, atol=1e-3 * np.abs(ref).max())
+
+
+def test_joint_arrays_of_the_wrong_width_are_refused():
+    with pytest.raises(ValueError, match="3 joints"):
+        ArmDynamics(robot()).inverse_dynamics(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2)))
+    with pytest.raises(ValueError, match="3 joints"):
+        link_frames(robot(), np.zeros((1, 4)))
 
 
 def test_an_arm_out_of_its_plane_is_refused():

@@ -218,3 +218,5 @@ def test_jerk_excess_is_charged_to_the_sample_row_and_both_neighbours():
                 excess[r] = np.maximum(excess[r], rk)
         expected[excess > 1] /= excess[excess > 1] / JERK_MARGIN
         np.testing.assert_allclose(tightened_jerk_scale(scale, traj, t, ratio), expected, rtol=1e-15)
+        shuffled = rng.permutation(len(t))  # the samples in any order
+        np.testing.assert_allclose(tightened_jerk_scale(scale, traj, t[shuffled], ratio[shuffled]), expected, rtol=1e-15)

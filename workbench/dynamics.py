@@ -81,20 +81,28 @@ class ArmDynamics:
         """Joint torques τ (K, n) in N·m for q, q̇, q̈ of shape (K, n) (rad, rad/s, rad/s²).
 
         Newton–Euler in the arm's plane, points as complex numbers x + i·z of the base
-        frame. Every axis is ±y, so each link turns at φ̇ about y and the joint torque
-        is σ times the y moment about the joint of everything beyond it:
+        frame. Every axis is ±y, so each link turns at φ̇ in the plane, and the joint
+        torque is σ times the moment, about the joint and in the sense of φ (from x
+        towards z), of everything beyond it:
         ``τ_i = σ_i Σ_{j≥i} [I_yy,j φ̈_j + Im(conj(c_j − p_i) m_j (c̈_j − g))]``.
         (Gyroscopic terms ω × Iω have no y part when ω is along y; out-of-plane
         offsets and products of inertia load the bearings, not the joints.)
+
+        Raises:
+            ValueError: the arrays do not have one column per joint.
         """
         q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
+        n = len(self.robot.links)
+        if not q.shape[1] == qd.shape[1] == qdd.shape[1] == n:
+            raise ValueError(f"q, q̇, q̈ need one column for each of the arm's {n} joints, got {q.shape[1]}")
         plane = self._plane
         arm = plane.arm
-        # The last link's planar angle, its e^{iφ}, rate and acceleration; its joint's position and acceleration.
+        # The last link's planar angle, its e^{iφ}, rate and acceleration; its joint's position
+        # (from the pivot: the moments are the same about any point) and acceleration.
         phi, turn, w, dw = arm.theta0, np.exp(1j * arm.theta0), 0.0, 0.0
-        p, ddp = complex(*arm.pivot), 0.0
+        p, ddp = 0.0, 0.0
         joints, moments, forces = [], [], []
-        for i in range(q.shape[1]):
+        for i in range(n):
             lever = turn * plane.joint_offsets[i]
             p, ddp = p + lever, ddp + (1j * dw - w * w) * lever
             phi = phi + arm.offsets[i] + arm.signs[i] * q[:, i]
@@ -105,10 +113,10 @@ class ArmDynamics:
             force = plane.mass[i] * (ddp + (1j * dw - w * w) * to_com - plane.gravity)
             joints.append(p)
             forces.append(force)
-            moments.append(plane.inertia_yy[i] * dw + (np.conj(p + to_com) * force).imag)  # y moment about the origin
+            moments.append(plane.inertia_yy[i] * dw + (np.conj(p + to_com) * force).imag)  # about the pivot
         tau = np.empty(q.shape)
         force_beyond, moment_beyond = 0.0, 0.0
-        for i in reversed(range(q.shape[1])):
+        for i in reversed(range(n)):
             force_beyond, moment_beyond = force_beyond + forces[i], moment_beyond + moments[i]
             tau[:, i] = arm.signs[i] * (moment_beyond - (np.conj(joints[i]) * force_beyond).imag)
         return tau

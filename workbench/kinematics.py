@@ -19,6 +19,8 @@ def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarr
     """World rotations (K, n, 3, 3) and origins (K, n, 3) of every moving link for q (K, n)."""
     q = np.atleast_2d(np.asarray(q, float))
     k, n = q.shape
+    if n != len(robot.links):
+        raise ValueError(f"q needs one column for each of the arm's {len(robot.links)} joints, got {n}")
     rots, poss = np.empty((k, n, 3, 3)), np.empty((k, n, 3))
     rot, pos = robot.base_to_first[:3, :3], robot.base_to_first[:3, 3]  # constant until the first joint
     for i, link in enumerate(robot.links):
@@ -95,11 +97,11 @@ class PlanarArm:
     @classmethod
     def from_robot(cls, robot: RobotModel) -> PlanarArm:
         """The planar reduction of ``robot`` (cached per robot: IK, paths and dynamics ask often)."""
-        cached = _PLANAR_ARMS.get(id(robot))
-        if cached is not None and cached[0] is robot:
+        cached = _PLANAR_ARMS.get(id(robot))  # the entry holds the robot: its id is not reused meanwhile
+        if cached is not None:
             return cached[1]
         first = robot.links[0]
-        if np.any(first.origin_translation != 0) or np.any(first.origin_rotation != np.eye(3)):
+        if not (np.allclose(first.origin_translation, 0, atol=1e-9) and np.allclose(first.origin_rotation, np.eye(3), atol=1e-9)):
             raise RobotDescriptionError("the first joint's origin must be folded into base_to_first")
         signs = [_joint_sign(link) for link in robot.links]
         ends = [link.origin_translation for link in robot.links[1:]] + [robot.tip]
@@ -113,6 +115,8 @@ class PlanarArm:
             signs=np.array(signs),
             vectors=np.array([[e[0], e[2]] for e in ends]),
         )
+        for array in (arm.pivot, arm.offsets, arm.signs, arm.vectors):
+            array.flags.writeable = False  # shared by every caller
         if len(_PLANAR_ARMS) > 16:  # a handful of robots per process; never grow without bound
             _PLANAR_ARMS.clear()
         _PLANAR_ARMS[id(robot)] = (robot, arm)

@@ -529,7 +529,8 @@ class Workbench:
             self._last_cursor = now
             self.panels.time.value = round(t, 2)
             # While dragging, each preview redraws the plots with the cursor; moving it in between
-            # would resend all four plots' data (~0.25 MB) 4 times a second on top.
+            # would resend all four plots' data (~0.25 MB) 4 times a second on top. (If the previews
+            # stop, e.g. the gizmo is held still, the cursor waits: for DRAG_STALE_S at the most.)
             if self.plots is not None and not self._dragging_now():
                 self.plots.set_cursor(t)
 

@@ -171,18 +171,21 @@ def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> Planni
             changes["jerk"] = replace(problem.jerk, acceleration=acc)
     if problem.torque is not None and np.any(ratios["effort"] > 1):
         changes["torque"] = replace(problem.torque, bound=problem.torque.bound / over["effort"])
-    return replace(problem, **changes) if changes else problem  # the same rows: the back end's caches hold
+    return replace(problem, **changes) if changes else problem
 
 
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
-    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,), ascending.
+    """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,).
 
     Row r spans the time between the midpoints of segments r−1 and r; a sample's
     excess is charged to its row and both neighbours (finite differences spread).
     """
     dt = np.diff(traj.grid_t)
     mids = np.concatenate([[0.0], traj.grid_t[:-1] + dt / 2, [traj.duration]])
-    rows = np.clip(np.searchsorted(mids, t) - 1, 0, len(scale) - 1)  # ascending, as t
+    rows = np.clip(np.searchsorted(mids, t) - 1, 0, len(scale) - 1)
+    if np.any(np.diff(rows) < 0):  # each row's samples must be one run (a clock is in order already)
+        order = np.argsort(rows, kind="stable")
+        rows, ratio = rows[order], ratio[order]
     own = np.ones_like(scale)  # per row, the largest excess of its own samples (1 if none)
     first = np.flatnonzero(np.diff(rows, prepend=-1))  # where each row's run of samples starts
     own[rows[first]] = np.maximum(np.maximum.reduceat(ratio, first, axis=0), 1.0)
