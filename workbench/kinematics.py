@@ -101,7 +101,8 @@ class PlanarArm:
         if cached is not None:
             return cached[1]
         first = robot.links[0]
-        if not (np.allclose(first.origin_translation, 0, atol=1e-9) and np.allclose(first.origin_rotation, np.eye(3), atol=1e-9)):
+        at_base = np.allclose(first.origin_translation, 0, atol=1e-9) and np.allclose(first.origin_rotation, np.eye(3), atol=1e-9)
+        if not at_base:
             raise RobotDescriptionError("the first joint's origin must be folded into base_to_first")
         signs = [_joint_sign(link) for link in robot.links]
         ends = [link.origin_translation for link in robot.links[1:]] + [robot.tip]

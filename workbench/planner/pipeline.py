@@ -171,7 +171,7 @@ def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> Planni
             changes["jerk"] = replace(problem.jerk, acceleration=acc)
     if problem.torque is not None and np.any(ratios["effort"] > 1):
         changes["torque"] = replace(problem.torque, bound=problem.torque.bound / over["effort"])
-    return replace(problem, **changes) if changes else problem
+    return replace(problem, **changes)
 
 
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
