@@ -19,10 +19,13 @@ in the page):
 
 Playback keeps running, as for a user. Headless Chromium draws WebGL in software
 (SwiftShader) on the same cores as the server, so the figures grow with the
-viewport (``--width``, ``--height``). Medians over ``--reps``; compare runs on
-one machine only (2 shared cores here).
+viewport (``--width``, ``--height``): the page applies a message only after the
+frame it is drawing. ``--hide-3d`` hides the 3D view, so viser draws no frames:
+what is left is the server, the transfer and the page's scripts, the part that
+does not depend on the renderer (a fast GPU comes close to it). Medians over
+``--reps``; compare runs on one machine only (2 shared cores here).
 
-    python benchmarks/bench_browser_drag.py [--reps 9] [--grid 1000] [--drag-seconds 4] [--width 1600 --height 900]
+    python benchmarks/bench_browser_drag.py [--reps 9] [--grid 1000] [--drag-seconds 4] [--width 1600 --height 900] [--hide-3d]
 """
 
 from __future__ import annotations
@@ -58,6 +61,13 @@ OBSERVER_JS = """() => {
 }"""
 
 
+# Hides the 3D canvas's box (the plots are canvases too, inside .uplot): viser draws no frames
+# for a view that is out of sight, so messages are applied at the next animation frame.
+HIDE_3D_JS = """() => {
+  for (const c of document.querySelectorAll("canvas")) if (!c.closest(".uplot")) c.parentElement.style.display = "none";
+}"""
+
+
 def timed_in_page(page, awaited: str, action) -> float:
     """Seconds from ``action()`` until the page's readout shows the ``awaited`` plan ("preview" or "full")."""
     page.evaluate(f"() => {{ window.__seenAt = null; window.__awaited = {awaited!r}; }}")
@@ -84,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--drag-seconds", type=float, default=4.0)
     parser.add_argument("--width", type=int, default=1600)
     parser.add_argument("--height", type=int, default=900)
+    parser.add_argument("--hide-3d", action="store_true",
+                        help="hide the 3D view (viser then stops drawing it): the page without the renderer's cost")
     args = parser.parse_args(argv)
     chromium = find_chromium()
     if chromium is None:
@@ -105,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
             page.goto(f"http://127.0.0.1:{server.get_port()}/")
             page.get_by_text("Duration:").first.wait_for(timeout=120_000)
             page.evaluate(OBSERVER_JS)
+            if args.hide_3d:
+                page.evaluate(HIDE_3D_JS)
             wb.wait_analysis(600)
             # The "Software WebGL rendering detected" notice comes a moment after connecting; while it
             # is up SwiftShader draws ~1 frame/s (first reps of 0.5–5 s). Wait for it to be closed.
@@ -148,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         wb.close()
         server.stop()
-    print(f"in headless Chromium: coarse grid {wb.state.coarse_grid}, full grid {args.grid}, {args.reps} reps")
+    view = "3D view hidden" if args.hide_3d else f"{args.width}×{args.height}"
+    print(f"in headless Chromium ({view}): coarse grid {wb.state.coarse_grid}, full grid {args.grid}, {args.reps} reps")
     print(f"  drag step → preview on the page:  {summary(steps)}")
     print(f"  release → full plan on the page:  {summary(releases)}")
     print(f"  continuous drag at 30 Hz:         {shown / args.drag_seconds:.1f} plans shown/s ({i} updates sent)")
