@@ -25,13 +25,11 @@ def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarr
     rot, pos = robot.base_to_first[:3, :3], robot.base_to_first[:3, 3]  # constant until the first joint
     for i, link in enumerate(robot.links):
         pos = pos + rot @ link.origin_translation
-        # origin · Rot(axis, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues), no per-sample product
+        # origin · Rot(axis, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues)
         skew = np.array([[0, -link.axis[2], link.axis[1]], [link.axis[2], 0, -link.axis[0]], [-link.axis[1], link.axis[0], 0]])
-        terms = [link.origin_rotation, link.origin_rotation @ skew, link.origin_rotation @ skew @ skew]
-        if rot.ndim == 2:
-            terms = [rot @ term for term in terms]
-        turn = terms[0] + np.sin(q[:, i])[:, None, None] * terms[1] + (1 - np.cos(q[:, i]))[:, None, None] * terms[2]
-        rot = turn if rot.ndim == 2 else rot @ turn
+        origin = link.origin_rotation
+        turn = origin + np.sin(q[:, i])[:, None, None] * (origin @ skew) + (1 - np.cos(q[:, i]))[:, None, None] * (origin @ skew @ skew)
+        rot = rot @ turn
         rots[:, i], poss[:, i] = rot, pos
     return rots, poss
 
