@@ -20,19 +20,21 @@ import urllib.request
 
 import numpy as np
 import pytest
+import viser.transforms as vtf
 
 from workbench.app import state as st
 from workbench.app import workbench as workbench_module
 from workbench.app.playback import Clock
 from workbench.app.plots import MAX_POINTS, peak_decimate, plot_arrays
 from workbench.app.replanner import Replanner
-from workbench.app.scene import FAULT_COLOR
+from workbench.app.scene import ARM_LINKS, FAULT_COLOR, SELECTED_COLOR, WAYPOINT_COLOR, load_urdf
 from workbench.app.server import is_loopback, url_for
 from workbench.app.view import plan_view, task_to_world, world_to_task
 from workbench.app.workbench import Workbench
 from workbench.config import PlanRequest, RequestError, load_scenario
 from workbench.export import FORMAT
 from workbench.planner.pipeline import PlanOutcome, PlanStatus, plan
+from workbench.robot import DEFAULT_URDF
 
 TIMEOUT = 120.0
 
@@ -265,6 +267,33 @@ def test_exports_and_scenario_round_trip(make_workbench, lift_request):
     assert wb.state.request == st.scenario_from_json(content)
     wb.load_scenario_file("traj.json", wb.export_file("json")[1])  # a trajectory file replans its request
     assert wb.wait_idle(TIMEOUT) and wb.fault is None
+
+
+def test_scene_follows_each_plan_and_selection(make_workbench, lift_request):
+    """The ghosts and handles skip repeated poses and looks, but never miss a change, and come back."""
+    wb = make_workbench(fast(lift_request, jerk=False))
+    ghost = wb.scene.ghost_start
+    fresh = load_urdf(DEFAULT_URDF, ARM_LINKS)  # its own yourdfpy instance: what the ghost should show
+
+    def ghost_rotations() -> np.ndarray:
+        return np.array([vtf.SO3(np.asarray(f.wxyz)).as_matrix() for f in ghost.viser_urdf._joint_frames])
+
+    first = ghost_rotations()
+    x, z, _ = wb.state.request.waypoints[0]
+    for dx, moved in ((0.05, True), (0.0, False), (0.05, True)):
+        count = wb.published
+        wb.drag_waypoint(0, task_to_world([[x + dx, z, 0.0]])[0], "end")
+        assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT) and wb.fault is None
+        assert (not np.allclose(ghost_rotations(), first, atol=1e-6)) == moved
+        fresh.update_cfg(wb.view.start_q[ghost._order])  # the plan's first pose
+        expected = [fresh.get_transform(j.child, j.parent)[:3, :3] for j in ghost.viser_urdf._joint_map_values]
+        assert np.allclose(ghost_rotations(), expected, atol=1e-6)
+    n = len(wb.scene._handles)
+    for k in (1, 0, 1):
+        wb.select_waypoint(k)
+        assert [tuple(int(c) for c in h.dot.color) for h in wb.scene._handles] == [
+            SELECTED_COLOR if i == k else WAYPOINT_COLOR for i in range(n)
+        ]
 
 
 def test_playback_poses_the_robot_and_moves_the_cursor(make_workbench, lift_request):

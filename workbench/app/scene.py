@@ -74,9 +74,16 @@ class _Urdf:
             raise ValueError(f"URDF has actuated joints the planner does not know: {sorted(missing)}")
         self._order = [joint_names.index(n) for n in names]
         self.root = root
+        self._q: npt.NDArray[np.float64] | None = None
 
     def update_cfg(self, q: npt.NDArray[np.float64]) -> None:
-        self.viser_urdf.update_cfg(np.asarray(q, float)[self._order])
+        """Pose the arm at q (n,) (rad). The same pose again (to 1e-9 rad: a new plan's end pose differs
+        by rounding) costs nothing; viser's update does every link's kinematics first (~1.7 ms)."""
+        q = np.asarray(q, float)
+        if self._q is not None and np.abs(q - self._q).max() < 1e-9:
+            return
+        self._q = q.copy()
+        self.viser_urdf.update_cfg(q[self._order])
 
 
 class _WaypointHandle:
@@ -112,6 +119,7 @@ class _WaypointHandle:
             thickness=0.012,
         )
         self._bucket_length = bucket_length
+        self._look = (pitch, WAYPOINT_COLOR, str(k + 1))  # as last shown: (pitch, color, label)
 
         async def dragged(event: viser.TransformControlsEvent) -> None:
             result = on_drag(k, np.asarray(event.target.position, float), event.phase, event.client)
@@ -129,6 +137,9 @@ class _WaypointHandle:
     ) -> None:
         if position is not None:
             self.gizmo.position = position
+        if (pitch, color, label) == self._look:  # every edit and result syncs all handles: most are as they were
+            return
+        self._look = (pitch, color, label)
         self.dot.color = color
         self.label.text = label
         self.stick.points = pitch_segment(pitch, self._bucket_length)[None]
