@@ -7,7 +7,11 @@ wall clock (``time.time()`` here, ``performance.timeOrigin + performance.now()``
 in the page):
 
 - **drag step**: ``start`` + one ``update`` → the page shows the preview plan
-  (its readout says "(preview)"; the plots are sent in the same batch, before it);
+  (its readout says "(preview)"; the plots are sent in the same batch, before it),
+  in three parts: the server (until the plan is drawn there), on to the page's
+  main thread (the moment the page's websocket worker hands it the batch: that
+  waits while the main thread is busy, e.g. drawing a WebGL frame), and the page
+  applying it;
 - **release**: ``end`` → the page shows the full plan;
 - **continuous drag**: ``update`` events at 30 Hz for a few seconds; how many
   different plan readouts the page shows per second (each is a plan drawn: a
@@ -68,13 +72,38 @@ HIDE_3D_JS = """() => {
 }"""
 
 
-def timed_in_page(page, awaited: str, action) -> float:
-    """Seconds from ``action()`` until the page's readout shows the ``awaited`` plan ("preview" or "full")."""
+# Runs before the page's scripts: notes when the main thread receives each message batch from
+# viser's websocket worker.
+BATCH_TIMES_JS = """() => {
+  window.__batchTimes = [];
+  const Base = window.Worker;
+  window.Worker = class extends Base {
+    constructor(...args) {
+      super(...args);
+      this.addEventListener("message", (e) => {
+        if (e.data && e.data.type === "message_batch") {
+          window.__batchTimes.push(performance.timeOrigin + performance.now());
+          if (window.__batchTimes.length > 500) window.__batchTimes.shift();
+        }
+      });
+    }
+  };
+}"""
+
+
+def timed_in_page(page, awaited: str, action) -> tuple[float, float]:
+    """Wall-clock seconds (``time.time()``) of ``action()`` and of the page's readout showing the
+    ``awaited`` plan ("preview" or "full")."""
     page.evaluate(f"() => {{ window.__seenAt = null; window.__awaited = {awaited!r}; }}")
-    start_ms = time.time() * 1000
+    start = time.time()
     action()
     page.wait_for_function("() => window.__seenAt !== null", polling=2, timeout=120_000)
-    return (page.evaluate("() => window.__seenAt") - start_ms) / 1000
+    return start, page.evaluate("() => window.__seenAt") / 1000
+
+
+def received_before(page, seen: float) -> float:
+    """Wall-clock seconds of the last message batch the page's main thread got before ``seen``."""
+    return max(t for t in page.evaluate("() => window.__batchTimes") if t / 1000 <= seen) / 1000
 
 
 def page_script_seconds(cdp) -> float:
@@ -114,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             browser = p.chromium.launch(executable_path=chromium, headless=True, args=list(LAUNCH_ARGS))
             page = browser.new_page(viewport={"width": args.width, "height": args.height})
             page.add_init_script(f"({CLOSE_NOTICES_JS})()")
+            page.add_init_script(f"({BATCH_TIMES_JS})()")
             page.goto(f"http://127.0.0.1:{server.get_port()}/")
             page.get_by_text("Duration:").first.wait_for(timeout=120_000)
             page.evaluate(OBSERVER_JS)
@@ -128,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
             page.evaluate(CLOSE_NOTICES_JS)
             page.locator(".mantine-Notification-root").first.wait_for(state="detached", timeout=60_000)
             x0, z0, _ = request.waypoints[1]
-            steps, releases = [], []
+            steps, releases, parts = [], [], []
             for rep in range(args.reps):
                 position = task_to_world([[x0 + 0.01 * (rep + 1), z0 - 0.005 * (rep + 1), 0.0]])[0]
 
@@ -136,9 +166,14 @@ def main(argv: list[str] | None = None) -> int:
                     wb.drag_waypoint(1, position, "start")
                     wb.drag_waypoint(1, position, "update")
 
-                steps.append(timed_in_page(page, "preview", drag_step))
+                start, seen = timed_in_page(page, "preview", drag_step)
                 wb.wait_idle(600)
-                releases.append(timed_in_page(page, "full", lambda position=position: wb.drag_waypoint(1, position, "end")))
+                assert wb.last_job is not None and wb.last_job.preview
+                received = received_before(page, seen)
+                steps.append(seen - start)
+                parts.append((wb.last_published_at - start, received - wb.last_published_at, seen - received))
+                start, seen = timed_in_page(page, "full", lambda position=position: wb.drag_waypoint(1, position, "end"))
+                releases.append(seen - start)
                 wb.wait_idle(600)
                 wb.wait_analysis(600)  # the user looks before dragging again
                 print(f"rep {rep + 1}: drag step {steps[-1]:.3f} s, release {releases[-1]:.3f} s", file=sys.stderr)
@@ -165,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     view = "3D view hidden" if args.hide_3d else f"{args.width}×{args.height}"
     print(f"in headless Chromium ({view}): coarse grid {wb.state.coarse_grid}, full grid {args.grid}, {args.reps} reps")
     print(f"  drag step → preview on the page:  {summary(steps)}")
+    for name, values in zip(("server: plan drawn there", "→ page's main thread has it", "→ page shows it"), zip(*parts)):
+        print(f"    {name + ':':31s}{summary(list(values))}")
     print(f"  release → full plan on the page:  {summary(releases)}")
     print(f"  continuous drag at 30 Hz:         {shown / args.drag_seconds:.1f} plans shown/s ({i} updates sent)")
     print(f"    page scripts meanwhile:          {1000 * scripts / args.drag_seconds:.0f} ms/s, "

@@ -106,6 +106,7 @@ class Workbench:
         self.fault: Fault | None = None  # why the newest request has no plan, if it has none
         self.last_job: Job | None = None  # job of the last result published
         self.last_publish_s = 0.0  # time to draw it (view arrays, scene, plots, readout)
+        self.last_published_at = 0.0  # time.time() when it was drawn (comparable with a browser's clock)
         self.published = 0
         self._published = threading.Condition()
         self._dragging: int | None = None
@@ -488,6 +489,7 @@ class Workbench:
         with self._published:
             self.last_job = job
             self.last_publish_s = time.perf_counter() - began
+            self.last_published_at = time.time()
             self.published += 1
             self._published.notify_all()
 
