@@ -136,7 +136,7 @@ class Workbench:
         self.player = Player(self.clock, self._frame, fps)
         self.replanner = Replanner(self._plan_fn, self._on_result, self._on_busy)
         self.analyst: Analyst | None = None
-        self._analysis_planner = ProcessPlanner()
+        self._analysis_planner = ProcessPlanner(resume_after_s=DRAG_STALE_S)  # a lost "drag ended" lets it go on
         if analysis:
             self.analyst = Analyst(
                 analysis_fn or self._analysis_planner,
