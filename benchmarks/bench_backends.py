@@ -64,7 +64,7 @@ def kernel_vs_numpy(problem, jerk, runs: int):
     kernel = banded_backend._ipm
     beta = float(np.median(problem.velocity.b_max[np.isfinite(problem.velocity.b_max)]))
     obj, rows, cap, _ = banded_backend._build(problem, jerk, beta)  # as solve() does
-    x0, rows, *_ = banded_backend._start(obj, rows, banded_backend._cold_profiles(problem, cap), None, beta)
+    x0, rows, *_ = banded_backend._start(obj, rows, banded_backend._cold_profiles(problem, cap), None)
     solve_s, step_s, steps, results = ([], []), ([], []), [0, 0], [None, None]
     for _ in range(runs):
         for i, impl in enumerate((None, kernel)):

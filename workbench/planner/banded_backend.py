@@ -820,8 +820,8 @@ def _checked(a, dtype, shape: tuple[int, ...], name: str) -> np.ndarray:
 def _interior_point_kernel(obj: _Objective, rows: _Rows, cap: np.ndarray, x: np.ndarray, warm: bool):
     """:func:`_interior_point` in the compiled kernel (:data:`KERNEL`): the same iterations and result.
 
-    Every array is converted to C-contiguous float64 (int64) and its shape and the row
-    indices are checked here; the kernel checks lengths and indices again before it runs,
+    Every array is converted to C-contiguous float64 (int64) and its shape checked here;
+    the kernel checks lengths, the width and every row's indices itself before it runs,
     and releases the GIL while it iterates. A non-finite Newton matrix raises ValueError,
     as :func:`_factor` does in numpy.
     """
@@ -829,11 +829,9 @@ def _interior_point_kernel(obj: _Objective, rows: _Rows, cap: np.ndarray, x: np.
     n, k = rows.n, len(rows.rhs)
     m, n_joint = n - 1, obj.u0.shape[0]
     first = _checked(flat.first, np.int64, (k,), "first")
-    if k and (first.min() < -2 or first.max() > m - 1):
-        raise ValueError("row stencils reach beyond x-indices −2 … m+1")
     coef = _checked(flat.coef, np.float64, (k, 3), "coef")
-    if flat.width not in (2, 3) or (flat.width == 2 and coef[:, 2].any()):
-        raise ValueError(f"width {flat.width}: expected 3, or 2 with no third coefficient")
+    if flat.width == 2 and coef[:, 2].any():  # the kernel would ignore the third coefficient
+        raise ValueError("width 2: the rows' third coefficients must be 0")
     out = np.array(x, dtype=np.float64, order="C")  # the kernel overwrites it with the final x
     if out.shape != (m,):
         raise ValueError(f"x: expected shape ({m},), got {out.shape}")
@@ -923,18 +921,19 @@ def solve(
     # Screening: rows far from their bounds at the warm start are left out; the solution must
     # then hold every row strictly (it is then optimal for all of them: a relaxation's optimum
     # that is feasible), else the rows near it join and the solve is repeated.
-    screen = [] if warm_start is None else [np.maximum(np.asarray(warm_start, float)[1:-1] / beta, 0.0)]
+    warm = None if warm_start is None else np.maximum(np.asarray(warm_start, float)[1:-1] / beta, 0.0)  # x-space
+    screen = [] if warm is None else [warm]
     steps, rounds = 0, 0
     profiles = _cold_profiles(problem, cap)
     while True:
         every = not screen or rounds == MAX_SCREENS
         rows = full_rows if every else full_rows.screened(screen, SCREEN_ROOM)
-        x0, solved, more, infeasible, note = _start(obj, rows, profiles, warm_start, beta)
+        x0, solved, more, infeasible, note = _start(obj, rows, profiles, warm)
         steps += more
         if x0 is None and (every or infeasible):  # a relaxation that is infeasible proves it for all rows
             return SolveResult(None, "infeasible" if infeasible else "failed", steps, time.perf_counter() - start, note)
         if x0 is not None:
-            x, status, more, accuracy, kernel = _phase_two(obj, solved, cap, x0, warm_start is not None)
+            x, status, more, accuracy, kernel = _phase_two(obj, solved, cap, x0, warm is not None)
             steps += more
             if every or (status != "failed" and solved is rows and full_rows.slack(x).min() > 0):
                 break
@@ -951,14 +950,14 @@ def solve(
     return SolveResult(b, status, steps, time.perf_counter() - start, message)
 
 
-def _start(obj: _Objective, rows: _Rows, profiles: list[np.ndarray], warm_start, beta: float):
-    """A strictly feasible x: the warm start pulled in, a scaled cold profile (of
-    :func:`_cold_profiles`), or phase 1.
+def _start(obj: _Objective, rows: _Rows, profiles: list[np.ndarray], warm: np.ndarray | None):
+    """A strictly feasible x: the warm start ``warm`` (x-space, (m,)) pulled in, a scaled cold
+    profile (of :func:`_cold_profiles`), or phase 1.
 
     Returns (x or None, the rows to solve with (relaxed if they have no interior),
     phase-1 Newton steps, proven infeasible, note).
     """
-    shapes = profiles[1:2] if warm_start is not None else profiles  # a warm start mixes in only a little
+    shapes = profiles[1:2] if warm is not None else profiles  # a warm start mixes in only a little
     scaled = [x for x in (_scaled_into(rows, p, COLD_SHRINK) for p in shapes) if x is not None]
     steps, note = 0, ""
     if scaled:
@@ -977,10 +976,9 @@ def _start(obj: _Objective, rows: _Rows, profiles: list[np.ndarray], warm_start,
                 return None, rows, steps, True, f"infeasible: some row is violated by at least {lower:.2g} of its bound"
             return None, rows, steps, False, "phase 1 found no strictly feasible point"
         note = note or "phase 1 found a strictly feasible point"
-    if warm_start is None:
+    if warm is None:
         return cold, rows, steps, False, note
     # Mix in the cold point with the smallest weight that keeps every row strict (rows are linear).
-    warm = np.maximum(np.asarray(warm_start, float)[1:-1] / beta, 0.0)
     over = -rows.slack(warm)  # ≥ 0 where the warm start is on or beyond a row's boundary
     inside = rows.slack(cold)
     bad = over >= 0
