@@ -139,7 +139,7 @@ def test_a_requests_own_file_passes_the_schema(lift):
         ({"pump_power_kw": True}, "pump_power_kw: must be a number or null, got True"),
         ({"limits": {"velocity": {"boom_joint": 1.0, "arm_joint": [2]}}}, "limits.velocity.arm_joint: must be a number, got [2]"),
         ({"limits": {"velocity": 1.0}}, "limits.velocity: must be an object, got 1.0"),
-        ({"waypoints": [[1, 0, "x" * 5000], [1, 1, 0]]}, "waypoints[0]: must be [x, z, pitch] numbers, got [1, 0, 'xxx"),
+        ({"waypoints": [[1, 0, "x" * 5000], [1, 1, 0]]}, "waypoints[0]: must be [x, z, pitch] or [x, y, z, pitch] numbers, got [1, 0, 'xxx"),
         ({"zz": 1, "speed": 2}, "unknown key(s) 'speed', 'zz'; allowed"),
         ({"scene": {"truck": {"position_m": [2, 0], "colour": 1}}}, "scene.truck: unknown key 'colour'; allowed: ['bed'"),
         ({"scene": {"truck": {"bed": {}}}}, "scene.truck: missing 'position_m'"),

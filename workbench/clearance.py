@@ -34,7 +34,7 @@ import yourdfpy
 
 from workbench.kinematics import link_frames
 from workbench.path import DENSE_SAMPLES, JointPath
-from workbench.robot import RobotModel
+from workbench.robot import RobotModel, has_swing
 from workbench.worksite import Scene, SolidBox
 
 SPACING_M = 0.04
@@ -62,8 +62,9 @@ OWN_MACHINE = {
 }
 """The links above the arm (those the URDF has), checked against the arm and bucket, and what a message
 calls each. They are posed with every joint above the arm at 0 (the swing, where there is one)."""
-NOT_AGAINST_OWN_MACHINE = ("boom",)
-"""Parts hinged on the machine, so always touching it: not checked against it."""
+NOT_AGAINST_OWN_MACHINE = ("boom", "upper_structure")
+"""Parts hinged on the machine (or the machine's own, the four-joint machine's first link), so always
+touching it: not checked against it."""
 
 
 @dataclass(frozen=True, eq=False)  # hashed by identity: parts are made once per URDF (arm_geometry)
@@ -99,6 +100,8 @@ class Obstacle:
         pose: (4, 4) pose of its box in base_link.
         half: (3,) half extents of its box (m).
         own_machine: part of the machine itself (not checked against the boom).
+        swings: posed in the upper structure's frame at swing 0 (it turns with the swing, as the arm
+            does, so the arm is checked against it in that frame).
     """
 
     name: str
@@ -106,6 +109,7 @@ class Obstacle:
     pose: npt.NDArray[np.float64]
     half: npt.NDArray[np.float64]
     own_machine: bool = False
+    swings: bool = False
 
 
 @dataclass(frozen=True)
@@ -252,24 +256,25 @@ def _arm_geometry(urdf_path: Path, link_names: tuple[str, ...], tip: tuple[float
     for link, what in OWN_MACHINE.items():
         if link not in urdf.link_map:
             continue
-        pose = _fixed_pose(urdf, link)
+        pose, swings = _fixed_pose(urdf, link)
         for visual in urdf.link_map[link].visuals:
             solid = _visual_mesh(visual, pose)
             if solid is not None:
-                own.append(Obstacle(what, solid[0], solid[1], solid[2], own_machine=True))
+                own.append(Obstacle(what, solid[0], solid[1], solid[2], own_machine=True, swings=swings))
     return ArmGeometry(tuple(parts), tuple(own))
 
 
-def _fixed_pose(urdf: yourdfpy.URDF, link: str) -> np.ndarray:
+def _fixed_pose(urdf: yourdfpy.URDF, link: str) -> tuple[np.ndarray, bool]:
     """(4, 4) pose of ``link`` in the root frame through the joint origins above it, every joint at 0
-    (the planar arm's swing)."""
+    (the planar arm's swing), and whether a moving joint (the swing) is among them."""
     parents = {j.child: j for j in urdf.robot.joints}
-    pose = np.eye(4)
+    pose, moves = np.eye(4), False
     while link in parents:
         joint = parents[link]
         pose = (joint.origin if joint.origin is not None else np.eye(4)) @ pose
+        moves |= joint.type != "fixed"
         link = joint.parent
-    return pose
+    return pose, moves
 
 
 def arm_geometry(robot: RobotModel) -> ArmGeometry:
@@ -439,18 +444,31 @@ def clearance_of_configurations(
     s = np.linspace(0.0, 1.0, len(q)) if s is None else np.asarray(s, float)
     geometry = arm_geometry(robot)
     obstacles = scene_obstacles(scene) + geometry.own_machine
-    rots, origins = link_frames(robot, q)
-    travel = _motion(robot, q, geometry.parts) if len(q) > 1 else np.zeros(1)
+    # The upper structure and cab swing with the arm: against them the arm is posed at swing 0 (its
+    # place relative to them), and a contact's point is turned back by the swing.
+    swing = q[:, 0] if has_swing(robot) else np.zeros(len(q))
+    frames: dict[bool, tuple[np.ndarray, np.ndarray]] = {}
+    travels: dict[bool, np.ndarray] = {}
+    for swung, qk in ((False, q), (True, np.column_stack([np.zeros(len(q)), q[:, 1:]]))):
+        if swung and not has_swing(robot):  # the planar arm is at swing 0 already
+            frames[True], travels[True] = frames[False], travels[False]
+            continue
+        frames[swung] = link_frames(robot, qk)
+        travels[swung] = _motion(robot, qk, geometry.parts) if len(q) > 1 else np.zeros(1)
     band = SEARCH_BAND_M + scene.margin_m
     best: dict[tuple[int, str], Contact] = {}
-    for part in geometry.parts:
+    for part, swung in ((part, swung) for part in geometry.parts for swung in (False, True)):
+        rots, origins = frames[swung]
         hub = origins[:, part.link] + rots[:, part.link] @ part.bound[0]  # (K, 3) centre of its bounding sphere
         world = origins[:, None, part.link] + part.centres @ rots[:, part.link].transpose(0, 2, 1)  # (K, P, 3)
         for obstacle in obstacles:
-            if obstacle.own_machine and part.name in NOT_AGAINST_OWN_MACHINE:
+            if obstacle.swings != swung or (obstacle.own_machine and part.name in NOT_AGAINST_OWN_MACHINE):
                 continue
-            found = _part_against(part, obstacle, hub, world, travel, segments, band)
+            found = _part_against(part, obstacle, hub, world, travels[swung], segments, band)
             for g, (value, k, point, exact) in found.items():
+                if swung:
+                    c, sn = math.cos(swing[k]), math.sin(swing[k])
+                    point = np.array([c * point[0] - sn * point[1], sn * point[0] + c * point[1], point[2]])
                 key = (g, obstacle.name)
                 if key not in best or value < best[key].clearance_m:
                     best[key] = Contact(g, obstacle.name, part.name, value, float(s[k]), (float(point[0]), float(point[1]), float(point[2])),

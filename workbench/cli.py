@@ -338,6 +338,14 @@ def summary(outcome, robot) -> str:
                 f"hydraulics: pressure {pressure} of relief, pump flow {100 * ver.ratios['pump_flow'][0]:.1f}%, "
                 f"pump power {100 * ver.ratios['pump_power'][0]:.1f}% of {outcome.power_w / 1e3:g} kW"
             )
+        if outcome.cycle is not None:
+            c = outcome.cycle
+            legs = " + ".join(f"{t:.2f}" for t in c.leg_times_s)
+            per_tonne = "" if c.energy_per_tonne is None else (
+                f", energy {c.energy_per_tonne:.3f}/t ({outcome.request.energy})"
+                + ("" if c.pump_energy_kj_per_tonne is None else f", pump {c.pump_energy_kj_per_tonne:.1f} kJ/t"))
+            lines.append(f"cycle: {c.cycle_time_s:.2f} s (loaded + dump + return: {legs} s), {c.payload_kg:g} kg per "
+                         f"cycle, {c.tonnes_per_hour:.2f} t/h{per_tonne}")
         binding = ver.binding(ratio_names(robot))
         lines.append("binding: " + (", ".join(binding) if binding else "no limit within 1 %"))
         lines.append(
@@ -356,8 +364,8 @@ def run_plan(args: argparse.Namespace) -> int:
     request = build_request(args)
     check_new_directory("--bag", args.bag)
     check_writable(("--out", args.out), ("--csv", args.csv), ("--bag", args.bag))
-    robot = load_robot()
-    outcome = plan(request, robot, backend=args.backend)
+    outcome = plan(request, load_robot(), backend=args.backend)
+    robot = outcome.robot or load_robot()  # the machine with its swing for [x, y, z, pitch] waypoints
     text = summary(outcome, robot)
     print(text if outcome.ok else text.replace("status:", "error:", 1), file=sys.stdout if outcome.ok else sys.stderr)
     if outcome.status is not PlanStatus.OK:

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from workbench.kinematics import PlanarArm
-from workbench.robot import Link, RobotModel
+from workbench.robot import Link, RobotModel, has_swing
 
 Gravity = Literal["included", "compensated"]
 
@@ -28,6 +28,22 @@ class InverseDynamics(Protocol):
     ) -> npt.NDArray[np.float64]:
         """Joint torques (K, n) in N·m for positions, velocities, accelerations (K, n)."""
         ...
+
+
+class RobotDynamics(InverseDynamics, Protocol):
+    def gravity_torque(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Joint torques (K, n) in N·m holding positions q (K, n) still."""
+        ...
+
+
+def dynamics_of(robot: RobotModel, payload_kg: float) -> RobotDynamics:
+    """The inverse dynamics of ``robot`` with ``payload_kg``: the planar :class:`ArmDynamics` for
+    the arm, the spatial Newton–Euler of :mod:`workbench.spatial_dynamics` for the machine."""
+    if has_swing(robot):
+        from workbench.spatial_dynamics import SpatialDynamics  # it builds on this module
+
+        return SpatialDynamics(robot, payload_kg)
+    return ArmDynamics(robot, payload_kg)
 
 
 def with_point_mass(link: Link, mass: float, point: npt.NDArray[np.float64]) -> Link:

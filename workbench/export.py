@@ -63,6 +63,7 @@ def trajectory_document(outcome: PlanOutcome, joint_names: tuple[str, ...]) -> d
             **(outcome.reference.as_dict() if outcome.reference is not None else {}),
         },
         **({"hydraulics": hydraulics_block(outcome)} if outcome.hydraulic is not None else {}),
+        **({"cycle": cycle_block(outcome)} if outcome.cycle is not None else {}),
         "solver": {
             "backend": solver.backend,
             "status": solver.status,
@@ -72,6 +73,20 @@ def trajectory_document(outcome: PlanOutcome, joint_names: tuple[str, ...]) -> d
             "plan_time_s": solver.plan_time_s,
         },
         "request": req.to_dict(),
+    }
+
+
+def cycle_block(outcome: PlanOutcome) -> dict[str, Any]:
+    """A loading cycle's metrics and where each leg starts on the joined clock."""
+    if outcome.cycle is None or outcome.samples is None:
+        raise ValueError(f"not a planned cycle: {outcome.message}")
+    starts = np.cumsum([0.0] + [float(leg.samples.t[-1]) for leg in outcome.legs[:-1] if leg.samples is not None])
+    names = ("loaded", "dump", "return")
+    return {
+        **outcome.cycle.as_dict(),
+        "legs": [{"name": name, "start_s": float(start), "duration_s": leg.time_s, "payload_kg": leg.request.payload_kg,
+                  "waypoints": [list(w) for w in leg.request.waypoints], "energy": leg.energy}
+                 for name, start, leg in zip(names, starts, outcome.legs)],
     }
 
 
@@ -85,7 +100,7 @@ def hydraulics_block(outcome: PlanOutcome) -> dict[str, Any]:
     if hyd is None or model is None:
         raise ValueError(f"no hydraulic samples to export: {outcome.message}")
     return {
-        "cylinder_names": [c.name for c in model.cylinders],
+        "cylinder_names": list(model.actuator_names),
         "length": hyd.length.tolist(),
         "cap_pressure": hyd.cap_pressure.tolist(),
         "rod_pressure": hyd.rod_pressure.tolist(),
@@ -95,6 +110,7 @@ def hydraulics_block(outcome: PlanOutcome) -> dict[str, Any]:
         "pump_power": hyd.pump_power.tolist(),
         "limits": {
             "relief_pa": model.pump.relief_pa,
+            "actuator_relief_pa": model.relief_pa.tolist(),
             "max_flow_m3s": model.pump.max_flow_m3s,
             "margin_pa": model.pump.margin_pa,
             "power_w": outcome.power_w,

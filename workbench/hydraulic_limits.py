@@ -42,24 +42,25 @@ def inlet_areas(cap: npt.NDArray[np.float64], rod: npt.NDArray[np.float64], k: n
 
 
 def pressure_rows(dyn_mid: PathDynamics, arms: npt.NDArray[np.float64], cap: np.ndarray, rod: np.ndarray,
-                  relief_pa: float) -> MidpointRows:
+                  relief_pa: float | np.ndarray) -> MidpointRows:
     """Cylinder force ``F = τ/r`` within ``[−p A_rod, p A_cap]`` as ``|F − centre| ≤ half`` (N).
 
     Args:
         dyn_mid: m, c, g (N, n) at segment midpoints.
         arms: (N, n) moment arms dL/dq at the midpoints (m/rad), never 0.
         cap, rod: (n,) cap-side and annulus areas (m²).
-        relief_pa: relief pressure (Pa).
+        relief_pa: relief pressure (Pa), one or (n,) one per actuator.
     """
     centre = relief_pa * (cap - rod) / 2
     half = relief_pa * (cap + rod) / 2
     return MidpointRows(dyn_mid.m / arms, dyn_mid.c / arms, dyn_mid.g / arms - centre, np.asarray(half, float))
 
 
-def flow_per_speed(dq: npt.NDArray[np.float64], arms: npt.NDArray[np.float64], cap: np.ndarray,
+def flow_per_speed(dq: npt.NDArray[np.float64], flow_arms: npt.NDArray[np.float64], cap: np.ndarray,
                    rod: np.ndarray) -> npt.NDArray[np.float64]:
-    """V = Σᵢ Aᵢ|kᵢ| (K,), the pump flow per unit ṡ (m³), from q' and r (K, n)."""
-    k = arms * dq
+    """V = Σᵢ Aᵢ|kᵢ| (K,), the pump flow per unit ṡ (m³), from q' and the inlet speeds per joint
+    speed (K, n) (a cylinder's moment arm r: see :meth:`~workbench.hydraulics.PumpCircuit.flow_arms`)."""
+    k = flow_arms * dq
     return (inlet_areas(cap, rod, k) * np.abs(k)).sum(axis=1)
 
 
@@ -132,9 +133,10 @@ class PowerRows(PumpRows):
 
 
 def pump_rows(dyn_mid: PathDynamics, dq_mid: npt.NDArray[np.float64], arms: npt.NDArray[np.float64],
-              cap: np.ndarray, rod: np.ndarray, margin_pa: float) -> PumpRows:
-    """:class:`PumpRows` from m, c, g, q' and r (N, n) at the midpoints and the cylinders' areas (n,)."""
-    k = arms * dq_mid
+              flow_arms: npt.NDArray[np.float64], cap: np.ndarray, rod: np.ndarray, margin_pa: float) -> PumpRows:
+    """:class:`PumpRows` from m, c, g, q', r and the inlet speeds per joint speed (N, n) at the
+    midpoints (a cylinder's are its r), and the actuators' areas (n,)."""
+    k = flow_arms * dq_mid
     area = inlet_areas(cap, rod, k)
     # Πᵢ = sign(kᵢ) Fᵢ / Aᵢ = sign(kᵢ) τᵢ / (rᵢ Aᵢ): the pressure on the side the oil flows into.
     factor = np.sign(k) / (arms * area * MPA)

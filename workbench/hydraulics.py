@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -153,6 +154,21 @@ class HydraulicModel:
     def rod_areas(self) -> npt.NDArray[np.float64]:
         """(3,) rod-side (annulus) areas (m²) in joint order."""
         return np.array([c.rod_area_m2 for c in self.cylinders])
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]:
+        """The pump's consumers in joint order: the three cylinders."""
+        return tuple(c.name for c in self.cylinders)
+
+    @property
+    def relief_pa(self) -> npt.NDArray[np.float64]:
+        """(3,) relief pressure each cylinder can push with (Pa): the pump's."""
+        return np.full(len(self.cylinders), self.pump.relief_pa)
+
+    def flow_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Inlet speed per joint speed (K, 3) in m/rad: a cylinder's is its moment arm (its oil
+        is area × dL/dt); the four-joint machine's swing motor differs (its efficiencies)."""
+        return self.moment_arms(q)
 
     # ------------------------------------------------------------------ geometry
 
@@ -349,9 +365,38 @@ def _parse(doc) -> HydraulicModel:
 # ---------------------------------------------------------------------- state
 
 
+class PumpCircuit(Protocol):
+    """What the pump feeds, one actuator per joint (the arm's cylinders; on the machine the swing
+    motor too): what the hydraulic rows, the verification and :func:`hydraulic_state` need.
+    Arrays are in joint order, q (K, n) in rad."""
+
+    @property
+    def pump(self) -> Pump: ...
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def cap_areas(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def rod_areas(self) -> npt.NDArray[np.float64]: ...
+
+    @property
+    def relief_pa(self) -> npt.NDArray[np.float64]: ...
+
+    def lengths(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+
+    def moment_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+
+    def flow_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
+
+
 @dataclass(frozen=True)
 class HydraulicState:
-    """Cylinder and pump quantities along a trajectory: K samples, n = 3 cylinders.
+    """Cylinder and pump quantities along a trajectory: K samples, n actuators (the three
+    cylinders; on the machine the swing motor first, whose column has unit area: its length is
+    the swing angle (rad), its speed and flow its oil flow (m³/s), its force its pressure (Pa)).
 
     Attributes:
         length: (K, n) pin-to-pin lengths (m).
@@ -377,17 +422,17 @@ class HydraulicState:
     pump_power: npt.NDArray[np.float64]
 
 
-def hydraulic_state(model: HydraulicModel, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike) -> HydraulicState:
-    """Cylinder and pump state for joint angles q (K, 3) rad, velocities qd (K, 3) rad/s and
-    joint torques tau (K, 3) N·m (gravity included: the cylinders carry everything)."""
-    q = _as_joint_array(q, "q")
-    qd, tau = _as_joint_array(qd, "qd"), _as_joint_array(tau, "tau")
+def hydraulic_state(model: PumpCircuit, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike) -> HydraulicState:
+    """Cylinder and pump state for joint angles q (K, n) rad, velocities qd (K, n) rad/s and
+    joint torques tau (K, n) N·m (gravity included: the cylinders carry everything); n = 3
+    for the arm's :class:`HydraulicModel`, 4 for the machine's
+    :class:`~workbench.machine_hydraulics.MachineHydraulics` (the swing motor first)."""
+    q, qd, tau = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, tau))
     if qd.shape != q.shape or tau.shape != q.shape:
         raise ValueError(f"q, qd and tau must have the same shape, got {q.shape}, {qd.shape}, {tau.shape}")
     length = model.lengths(q)
-    r = model.moment_arms(q)
-    speed = r * qd
-    force = tau / r
+    speed = model.flow_arms(q) * qd
+    force = tau / model.moment_arms(q)
     cap_area, rod_area = model.cap_areas, model.rod_areas
     cap_pressure = np.where(force >= 0, force / cap_area, 0.0)
     rod_pressure = np.where(force < 0, -force / rod_area, 0.0)

@@ -2,7 +2,9 @@
 
 Task coordinates are ``(x, z, pitch)``: the bucket-tip position in the arm's
 plane of ``base_link`` (x forward, z up, metres) and the bucket pitch, the
-angle of the bucket's x axis (joint → teeth) above the horizontal (radians).
+angle of the bucket's x axis (joint → teeth) above the horizontal (radians);
+the machine's (:func:`machine_tip_pose`) are ``(x, y, z, pitch)``, the pitch in
+the swung plane.
 :func:`link_frames` and :func:`bucket_point` take any chain, the four-joint
 machine of :func:`~workbench.robot.load_machine` too (3D positions in
 ``base_link``); the task coordinates, :class:`PlanarArm` and the IK are the
@@ -50,6 +52,21 @@ def tip_pose(robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.fl
     tip = poss[:, -1] + rots[:, -1] @ robot.tip
     pitch = np.arctan2(rots[:, -1, 2, 0], rots[:, -1, 0, 0])
     return np.stack([tip[:, 0], tip[:, 2], pitch], axis=1)
+
+
+def machine_tip_pose(robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """Bucket-tip pose ``(x, y, z, pitch)`` (K, 4) of the four-joint machine for q (K, 4).
+
+    The pitch is the bucket x axis's angle above the horizontal in the swung arm's plane (its
+    horizontal part along the swing direction (cos q₀, sin q₀)), so at swing 0 it is
+    :func:`tip_pose`'s.
+    """
+    q = np.atleast_2d(np.asarray(q, float))
+    rots, poss = link_frames(robot, q)
+    tip = poss[:, -1] + rots[:, -1] @ robot.tip
+    axis = rots[:, -1, :, 0]
+    forward = axis[:, 0] * np.cos(q[:, 0]) + axis[:, 1] * np.sin(q[:, 0])
+    return np.column_stack([tip, np.arctan2(axis[:, 2], forward)])
 
 
 def _planar_angle(rotation: npt.NDArray[np.float64]) -> float:

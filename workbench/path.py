@@ -18,7 +18,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial import cKDTree
 
 from workbench.kinematics import PlanarArm, inverse_kinematics
-from workbench.robot import RobotModel
+from workbench.robot import RobotModel, has_swing
 
 DENSE_SAMPLES = 2001
 POLYLINE_POINTS = 2001  # of the curve, for the distance of a point from it
@@ -67,30 +67,38 @@ class CartesianPath:
         return pose, cKDTree(pose[:, :2])
 
     def nearest(self, xz: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
-        """Distance (K,) from points (K, 2) to the curve and the curve's pose (K, 3) there.
-
-        Against a polyline of ``POLYLINE_POINTS`` points of the curve (chords of a few
-        millimetres, which stray from the curve by well under a micrometre): the
-        nearest vertex from a search tree built once per curve, then the nearest
-        point on the two chords beside it.
-        """
+        """Distance (K,) from points (K, 2) to the curve and the curve's pose (K, 3) there
+        (see :func:`nearest_on_polyline`)."""
         pose, tree = self._polyline
-        xz = np.asarray(xz, float)
-        _, idx = tree.query(xz)
-        nearest = []  # on the chord before the nearest vertex, then on the one after it
-        for first in (np.maximum(idx - 1, 0), np.minimum(idx, len(pose) - 2)):
-            a, b = pose[first], pose[first + 1]
-            chord = b[:, :2] - a[:, :2]
-            along = np.einsum("kj,kj->k", xz - a[:, :2], chord) / np.maximum(np.einsum("kj,kj->k", chord, chord), 1e-300)
-            on = a + np.clip(along, 0.0, 1.0)[:, None] * (b - a)
-            nearest.append((np.linalg.norm(xz - on[:, :2], axis=1), on))
-        (before_dist, before_pose), (after_dist, after_pose) = nearest
-        closer = after_dist < before_dist
-        return np.where(closer, after_dist, before_dist), np.where(closer[:, None], after_pose, before_pose)
+        return nearest_on_polyline(pose, tree, xz)
 
     def segment_of(self, s: float) -> int:
         """Index k of the waypoint segment k → k+1 that contains s."""
         return int(np.clip(np.searchsorted(self.waypoint_s, s, side="right") - 1, 0, len(self.waypoint_s) - 2))
+
+
+def nearest_on_polyline(pose: npt.NDArray[np.float64], tree: cKDTree,
+                        points: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (K,) from points (K, d) to a curve's polyline and the pose (K, m) there.
+
+    ``pose`` (P, m) are the polyline's vertices, whose first d columns are positions
+    (``tree`` is built on them): ``POLYLINE_POINTS`` points of a curve, chords of a few
+    millimetres, which stray from the curve by well under a micrometre. The nearest vertex
+    comes from the tree, then the nearest point on the two chords beside it.
+    """
+    points = np.asarray(points, float)
+    d = points.shape[1]
+    _, idx = tree.query(points)
+    nearest = []  # on the chord before the nearest vertex, then on the one after it
+    for first in (np.maximum(idx - 1, 0), np.minimum(idx, len(pose) - 2)):
+        a, b = pose[first], pose[first + 1]
+        chord = b[:, :d] - a[:, :d]
+        along = np.einsum("kj,kj->k", points - a[:, :d], chord) / np.maximum(np.einsum("kj,kj->k", chord, chord), 1e-300)
+        on = a + np.clip(along, 0.0, 1.0)[:, None] * (b - a)
+        nearest.append((np.linalg.norm(points - on[:, :d], axis=1), on))
+    (before_dist, before_pose), (after_dist, after_pose) = nearest
+    closer = after_dist < before_dist
+    return np.where(closer, after_dist, before_dist), np.where(closer[:, None], after_pose, before_pose)
 
 
 def cartesian_path(waypoints: npt.NDArray[np.float64], bucket_length: float, samples: int = 8001) -> CartesianPath:
@@ -98,18 +106,33 @@ def cartesian_path(waypoints: npt.NDArray[np.float64], bucket_length: float, sam
     wp = np.asarray(waypoints, float)
     weight = np.array([1.0, 1.0, bucket_length])
     chords = np.linalg.norm(np.diff(wp * weight, axis=0), axis=1)
+    spline, u_knots = chord_spline(wp, chords)
+    u, s_of_u = arc_length(lambda u: np.linalg.norm(spline(u, 1) * weight, axis=1), samples)
+    s_dense = np.linspace(0.0, 1.0, samples)
+    return CartesianPath(wp, np.interp(u_knots, u, s_of_u), spline, np.interp(s_dense, s_of_u, u), s_dense)
+
+
+def chord_spline(knots: npt.NDArray[np.float64], chords: npt.NDArray[np.float64]) -> tuple[CubicSpline, np.ndarray]:
+    """Natural cubic spline through ``knots`` (W, m) over the chord parameter u ∈ [0, 1] (knot k at
+    the share of ``chords`` (W−1,) before it), and the knots' u (W,).
+
+    Raises:
+        PathError: two consecutive knots coincide (a chord below a micrometre).
+    """
     if np.any(chords < 1e-6):
         k = int(np.argmin(chords))
         raise PathError(f"waypoints {k + 1} and {k + 2} coincide", waypoint=k + 1, segment=k)
     u_knots = np.concatenate([[0.0], np.cumsum(chords)]) / chords.sum()
-    spline = CubicSpline(u_knots, wp, bc_type="natural")
+    return CubicSpline(u_knots, knots, bc_type="natural"), u_knots
+
+
+def arc_length(speed, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """An even u grid (samples,) on [0, 1] and s(u) there, the arc length share (trapezoid rule)
+    of a curve whose length per unit u is ``speed(u)`` (samples,) → (samples,)."""
     u = np.linspace(0.0, 1.0, samples)
-    speed = np.linalg.norm(spline(u, 1) * weight, axis=1)
-    length = np.concatenate([[0.0], np.cumsum((speed[1:] + speed[:-1]) / 2 * np.diff(u))])
-    s_of_u = length / length[-1]
-    s_dense = np.linspace(0.0, 1.0, samples)
-    u_of_s = np.interp(s_dense, s_of_u, u)
-    return CartesianPath(wp, np.interp(u_knots, u, s_of_u), spline, u_of_s, s_dense)
+    v = speed(u)
+    length = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2 * np.diff(u))])
+    return u, length / length[-1]
 
 
 @dataclass(frozen=True)
@@ -131,17 +154,27 @@ class JointPath:
 
 
 def joint_path(robot: RobotModel, waypoints: npt.NDArray[np.float64], samples: int = DENSE_SAMPLES) -> JointPath:
-    """Joint path through the bucket waypoints (W, 3) of ``(x, z, pitch)``.
+    """Joint path through the bucket waypoints: (W, 3) of ``(x, z, pitch)`` for the planar arm,
+    (W, 4) of ``(x, y, z, pitch)`` for the machine with its swing (where ``(x, z, pitch)`` means
+    y = 0; see :mod:`workbench.spatial_path`).
 
     Raises:
         PathError: naming the waypoint that is out of reach, or the segment that
             leaves the workspace and where.
     """
     wp = np.asarray(waypoints, float)
-    if wp.ndim != 2 or wp.shape[1] != 3 or len(wp) < 2:
-        raise PathError(f"need at least 2 waypoints of [x, z, pitch], got shape {wp.shape}")
+    spatial = has_swing(robot)
+    if spatial and wp.ndim == 2 and wp.shape[1] == 3:
+        wp = np.insert(wp, 1, 0.0, axis=1)
+    width, form = (4, "[x, y, z, pitch]") if spatial else (3, "[x, z, pitch]")
+    if wp.ndim != 2 or wp.shape[1] != width or len(wp) < 2:
+        raise PathError(f"need at least 2 waypoints of {form}, got shape {wp.shape}")
     if not np.all(np.isfinite(wp)):
         raise PathError("waypoints must be finite numbers")
+    if spatial:
+        from workbench.spatial_path import machine_joint_path  # it builds on this module
+
+        return machine_joint_path(robot, wp, samples)
     ik = inverse_kinematics(robot, wp)
     for k in map(int, np.flatnonzero(~ik.ok)):
         x, z, p = wp[k]

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.robot import JOINT_NAMES, JointLimits
+from workbench.robot import JOINT_NAMES, MACHINE_JOINT_NAMES, JointLimits
 from workbench.worksite import DigArea, Ground, KeepOut, Scene, Truck, TruckBed, TruckCab
 
 GRAVITY_SETTINGS = ("included", "compensated")
@@ -57,7 +57,7 @@ EFFECTIVELY_ABSENT = 1e12
 (:data:`LIMIT_RANGES`, beyond anything this arm reaches), not handed to the solver as 1e12."""
 MAX_WAYPOINTS = 1000
 COORDINATE_RANGE_M = 100.0
-"""|x| and |z| of a waypoint, m."""
+"""|x|, |y| and |z| of a waypoint, m."""
 PITCH_RANGE_RAD = 4 * math.pi
 """|pitch| of a waypoint, rad."""
 MAX_QUOTE = 80
@@ -131,9 +131,11 @@ def _finite(v: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
-def _joint_names(joint_names: Sequence[str] | None) -> tuple[str, ...]:
-    # The bundled arm's joints only when the caller names no robot.
-    return JOINT_NAMES if joint_names is None else tuple(joint_names)
+def _joint_names(joint_names: Sequence[str] | None, spatial: bool = False) -> tuple[str, ...]:
+    # The bundled arm's (or machine's, for [x, y, z, pitch] waypoints) joints only when the caller names no robot.
+    if joint_names is not None:
+        return tuple(joint_names)
+    return MACHINE_JOINT_NAMES if spatial else JOINT_NAMES
 
 
 def _check_number(key: str, value: Any, lo: float, hi: float, optional: bool = False, integer: bool = False) -> None:
@@ -150,8 +152,10 @@ def _check_number(key: str, value: Any, lo: float, hi: float, optional: bool = F
 class PlanRequest:
     """Everything that defines one plan (the ``request`` block of a trajectory file)."""
 
-    waypoints: tuple[tuple[float, float, float], ...]
-    """Bucket-tip waypoints ``(x, z, pitch)``: metres in the arm's plane (x forward, z up), pitch in radians."""
+    waypoints: tuple[tuple[float, ...], ...]
+    """Bucket-tip waypoints in base_link, all ``(x, z, pitch)`` (the arm's plane, the swing at 0) or all
+    ``(x, y, z, pitch)`` (the machine swings; x forward, y left, z up): metres, pitch in radians (the
+    bucket's angle above the horizontal in the swung plane)."""
     payload_kg: float = 70.0
     """Payload (kg), a point mass at ``payload_point`` in the bucket."""
     eta: float = 0.5
@@ -189,6 +193,10 @@ class PlanRequest:
     scene: Scene | None = None
     """Obstacles around the machine (:class:`~workbench.worksite.Scene`: the ground with a dig area, a truck,
     keep-out boxes, in base_link metres); the path must keep the scene's margin from them. None: no obstacles."""
+    dump_waypoint: int | None = None
+    """Plan a loading cycle: the bucket carries ``payload_kg`` from the first waypoint to this one (0-based),
+    stops, tips the load out on the way to the next one, stops, and returns empty through the rest (see
+    :mod:`workbench.planner.cycle`). None: one motion with the payload throughout."""
 
     def __post_init__(self) -> None:
         # Normalise containers so the request is hashable: waypoints as tuples, limits as FrozenDicts.
@@ -197,8 +205,8 @@ class PlanRequest:
         if isinstance(wps, np.ndarray):
             wps = wps.tolist()
         if isinstance(wps, (list, tuple)):
-            # Any length here: validate() refuses a waypoint that is not three numbers, by name.
-            wps = tuple(tuple(w.tolist() if isinstance(w, np.ndarray) else w)  # type: ignore[misc]
+            # Any length here: validate() refuses a waypoint that is not of the waypoints' form, by name.
+            wps = tuple(tuple(w.tolist() if isinstance(w, np.ndarray) else w)
                         if isinstance(w, (list, tuple, np.ndarray)) else w for w in wps)
             object.__setattr__(self, "waypoints", wps)
         if isinstance(self.limits, Mapping) and not isinstance(self.limits, FrozenDict):
@@ -209,6 +217,12 @@ class PlanRequest:
                 object.__setattr__(self, name, bool(getattr(self, name)))
         if isinstance(self.grid, np.integer):
             object.__setattr__(self, "grid", int(self.grid))
+
+    @property
+    def spatial(self) -> bool:
+        """Whether the waypoints are ``(x, y, z, pitch)``: planned on the machine with its swing."""
+        wps = self.waypoints
+        return isinstance(wps, tuple) and any(isinstance(w, tuple) and len(w) == 4 for w in wps)
 
     @property
     def eta_zero_well_posed(self) -> bool:
@@ -228,17 +242,21 @@ class PlanRequest:
             joint_names: the joints of the robot it is planned on (``robot.joint_names``); the
                 limit overrides must name them. None: the bundled arm's joints.
         """
-        names = _joint_names(joint_names)
+        names = _joint_names(joint_names, self.spatial)
         wps = self.waypoints
         if not isinstance(wps, tuple):
             raise RequestError(f"waypoints: expected a list of [x, z, pitch], got {shorten(wps)}")
         if not (2 <= len(wps) <= MAX_WAYPOINTS):
             raise RequestError(f"waypoints: need 2 to {MAX_WAYPOINTS}, got {len(wps)}")
+        spatial = self.spatial
+        form = "[x, y, z, pitch]" if spatial else "[x, z, pitch]"
+        coordinates = ("x (m)", "y (m)", "z (m)") if spatial else ("x (m)", "z (m)")
         for k, wp in enumerate(wps):
-            if not (isinstance(wp, tuple) and len(wp) == 3 and all(_is_number(v) for v in wp)):
-                raise RequestError(f"waypoints[{k}]: expected [x, z, pitch] numbers, got {shorten(wp)}")
-            for v, lim, what in zip(wp, (COORDINATE_RANGE_M, COORDINATE_RANGE_M, PITCH_RANGE_RAD),
-                                    ("x (m)", "z (m)", "pitch (rad)")):
+            if not (isinstance(wp, tuple) and len(wp) == len(coordinates) + 1 and all(_is_number(v) for v in wp)):
+                mixed = " (all waypoints [x, z, pitch], or all [x, y, z, pitch])" if spatial else ""
+                raise RequestError(f"waypoints[{k}]: expected {form} numbers{mixed}, got {shorten(wp)}")
+            ranges = (COORDINATE_RANGE_M,) * len(coordinates) + (PITCH_RANGE_RAD,)
+            for v, lim, what in zip(wp, ranges, (*coordinates, "pitch (rad)")):
                 f = _finite(v)
                 if f is None or abs(f) > lim:
                     raise RequestError(f"waypoints[{k}]: {what} must be a finite number within ±{lim:g}, "
@@ -281,6 +299,11 @@ class PlanRequest:
                     )
         if self.scene is not None:
             _check_scene(self.scene)
+        dump = self.dump_waypoint
+        if dump is not None and not (isinstance(dump, numbers.Integral) and not isinstance(dump, bool)
+                                     and 1 <= dump <= len(wps) - 3):
+            raise RequestError(f"dump_waypoint: must be null or an integer from 1 to {len(wps) - 3} (0-based: a "
+                               f"waypoint after the first, with the dump's end and a return after it), got {shorten(dump)}")
         return self
 
     def joint_limits(self, base: JointLimits, joint_names: Sequence[str] | None = None) -> JointLimits:
@@ -291,7 +314,7 @@ class PlanRequest:
             joint_names: the robot's joints in that order (``robot.joint_names``); None: the
                 bundled arm's. An override of a joint not among them is a :class:`RequestError`.
         """
-        names = _joint_names(joint_names)
+        names = _joint_names(joint_names, self.spatial)
         limits = base.for_gravity(self.gravity)
         changes = {}
         for kind, per_joint in self.limits.items():
@@ -308,6 +331,8 @@ class PlanRequest:
         d = {f.name: getattr(self, f.name) for f in fields(self)}
         d["waypoints"] = [list(w) for w in self.waypoints]
         d["limits"] = {kind: dict(per_joint) for kind, per_joint in self.limits.items()}
+        if self.dump_waypoint is None:
+            del d["dump_waypoint"]  # nor one without a cycle
         if self.scene is None:
             del d["scene"]  # a request without obstacles writes the file it always did
         else:

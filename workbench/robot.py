@@ -14,7 +14,8 @@ the cylinders and pump from ``hydraulics.yaml`` next to the URDF, when it exists
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import functools
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,8 @@ import numpy.typing as npt
 import yaml
 import yourdfpy
 
-from workbench.hydraulics import HydraulicModel, load_hydraulics
+from workbench.hydraulics import HydraulicModel, PumpCircuit, load_hydraulics
+from workbench.machine_hydraulics import MachineHydraulics
 from workbench.swing_drive import SWING_JOINT, SwingDriveError, SwingMotor, load_swing_motor
 
 ROBOT_DESCRIPTION = Path(__file__).resolve().parent.parent / "robot_description"
@@ -146,6 +148,14 @@ class RobotModel:
     def dof(self) -> int:
         return len(self.joint_names)
 
+    @property
+    def pump_circuit(self) -> PumpCircuit | None:
+        """What the pump feeds, one actuator per joint: the cylinders (the arm), the swing motor and
+        the cylinders (the machine); None without hydraulics.yaml."""
+        if self.hydraulics is None or self.swing_motor is None:
+            return self.hydraulics
+        return MachineHydraulics(self.hydraulics, self.swing_motor)
+
 
 class RobotDescriptionError(ValueError):
     """The URDF or joint_limits.yaml does not describe a usable excavator arm."""
@@ -217,6 +227,49 @@ def load_machine(urdf_path: str | Path = DEFAULT_URDF, joint_limits_path: str | 
     except SwingDriveError as exc:
         raise RobotDescriptionError(str(exc)) from exc
     return replace(robot, swing_motor=motor)
+
+
+def has_swing(robot: RobotModel) -> bool:
+    """Whether ``robot`` is the four-joint machine (its first joint the swing)."""
+    return robot.joint_names[0] == SWING_JOINT
+
+
+def planar_arm_of(machine: RobotModel) -> RobotModel:
+    """The machine's arm with the swing at 0: :func:`load_robot`'s model, built from ``machine``.
+
+    The boom joint's origin (in the upper structure, which is base_link's frame at swing 0)
+    is folded into ``base_to_first``, as :func:`load_robot` does; the limits are the arm's
+    three columns of the machine's, so a machine with changed ranges keeps them here.
+    """
+    if not has_swing(machine):
+        raise ValueError(f"not a machine with a swing: joints {machine.joint_names}")
+    boom = machine.links[1]
+    origin = np.eye(4)
+    origin[:3, :3], origin[:3, 3] = boom.origin_rotation, boom.origin_translation
+    limits = JointLimits(**{f.name: getattr(machine.limits, f.name)[1:] for f in fields(JointLimits)})
+    first = replace(boom, origin_rotation=np.eye(3), origin_translation=np.zeros(3))
+    return replace(machine, joint_names=machine.joint_names[1:], base_to_first=machine.base_to_first @ origin,
+                   links=(first, *machine.links[2:]), limits=limits, swing_motor=None)
+
+
+def machine_of(robot: RobotModel) -> RobotModel:
+    """The four-joint machine that ``robot``, the planar arm, swings on (``robot`` itself if it is one).
+
+    Its swing comes from ``robot``'s URDF (the upper structure, the swing's limits and motor,
+    read once per URDF); the arm's limits, hydraulics and rated payload are ``robot``'s own, so
+    an arm with changed limits keeps them on the machine.
+    """
+    if has_swing(robot):
+        return robot
+    machine = _machine_at(robot.urdf_path)
+    limits = JointLimits(**{f.name: np.concatenate([getattr(machine.limits, f.name)[:1], getattr(robot.limits, f.name)])
+                            for f in fields(JointLimits)})
+    return replace(machine, limits=limits, hydraulics=robot.hydraulics, rated_payload_kg=robot.rated_payload_kg)
+
+
+@functools.lru_cache(maxsize=4)
+def _machine_at(urdf_path: Path) -> RobotModel:
+    return load_machine(urdf_path)
 
 
 def _load_chain(urdf_path: Path, joint_names: tuple[str, ...], joint_limits_path: str | Path | None) -> RobotModel:

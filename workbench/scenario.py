@@ -1,6 +1,7 @@
 """Scenario files: their schema, the one parser of scenario JSON, and the built-in scenarios.
 
-A scenario file is a JSON object with ``waypoints`` (a list of ``[x, z, pitch]``) and
+A scenario file is a JSON object with ``waypoints`` (a list of ``[x, z, pitch]``, or of
+``[x, y, z, pitch]`` about the swing axis) and
 any other field of :class:`~workbench.request.PlanRequest`; :class:`ScenarioFile` is
 its schema, published as ``workbench/scenario.schema.json`` (:func:`json_schema`).
 A trajectory file (``format`` :data:`TRAJECTORY_FORMAT`) is read for its ``request``
@@ -82,8 +83,9 @@ def _limit(kind: str) -> dict[str, Any]:
                                                {"type": "number", "minimum": EFFECTIVELY_ABSENT}]}}
 
 
-Waypoints = Annotated[list[tuple[float, float, float]],
-                      msgspec.Meta(extra_json_schema={"minItems": 2, "maxItems": MAX_WAYPOINTS})]
+# [x, z, pitch] or [x, y, z, pitch]; PlanRequest.validate wants every waypoint of one form.
+Waypoint = Annotated[list[float], msgspec.Meta(min_length=3, max_length=4)]
+Waypoints = Annotated[list[Waypoint], msgspec.Meta(extra_json_schema={"minItems": 2, "maxItems": MAX_WAYPOINTS})]
 Limits = dict[str, dict[str, float]]
 PayloadKg, Eta, Grid, SampleRate = (_number(k) for k in ("payload_kg", "eta", "grid", "sample_rate_hz"))
 PumpPower, ReferenceTime, ReferenceEnergy = (_number(k) for k in OPTIONAL_NUMBERS)
@@ -192,6 +194,7 @@ class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True):
     reference_time_s: ReferenceTime | None | UnsetType = UNSET
     reference_energy: ReferenceEnergy | None | UnsetType = UNSET
     scene: Scene | None | UnsetType = UNSET
+    dump_waypoint: int | None | UnsetType = UNSET
 
     def to_request(self) -> PlanRequest:
         """The request (not yet validated); integral ``grid`` numbers become ints."""
@@ -236,8 +239,12 @@ def json_schema() -> dict[str, Any]:
     # Where the schema says more than msgspec's types (msgspec's own keys win over extra_json_schema).
     props["grid"]["type"] = "integer"  # JSON Schema's integer includes 200.0, which files may write
     coordinate = {"type": "number", "minimum": -COORDINATE_RANGE_M, "maximum": COORDINATE_RANGE_M}
-    props["waypoints"]["items"]["prefixItems"] = [
-        coordinate, coordinate, {"type": "number", "minimum": -PITCH_RANGE_RAD, "maximum": PITCH_RANGE_RAD}]
+    pitch = {"type": "number", "minimum": -PITCH_RANGE_RAD, "maximum": PITCH_RANGE_RAD}
+    props["waypoints"]["items"] = {"anyOf": [
+        {"type": "array", "prefixItems": [coordinate] * width + [pitch], "minItems": width + 1,
+         "maxItems": width + 1, "description": form}
+        for width, form in ((2, "[x, z, pitch]: in the arm's plane, the swing at 0"),
+                            (3, "[x, y, z, pitch]: anywhere about the swing axis"))]}
     props["limits"]["properties"] = {kind: _limit(kind) for kind in LIMIT_RANGES}
     props["limits"]["additionalProperties"] = False
     for struct, target in SCENE_STRUCTS.values():
@@ -328,6 +335,11 @@ def read_scenario_file(path: str | Path) -> PlanRequest:
 # rim 0.9 m). In the arm's plane the truck cannot stand where the digging is, so the trench is between
 # the tracks and the truck, and the lift ends reaching out over the truck's near side: the bucket's
 # shell from 1.69 to 2.06 m, the bed's inside from 1.89 m.
+# truck-loading: the whole cycle about the swing axis. The bucket, filled in the trench in front (as
+# in lift-to-truck), lifts out of it while swinging 90° to the left, to a truck standing broadside
+# beside the machine (its bed's near side at y = 1.85 m, its cab towards the back); it stops reaching
+# out over the near side, tips the load out reaching further in (the dump, a leg of its own), and
+# swings back with the bucket open, over the trench's end and down into it, ready for the next fill.
 BUILTIN_SCENARIOS: dict[str, dict[str, Any]] = {
     "lift": {
         "waypoints": [[1.2, -1.1, -1.9], [1.35, -0.3, -2.3], [1.5, 0.8, -2.6], [1.5, 1.45, -2.6]],
@@ -341,6 +353,17 @@ BUILTIN_SCENARIOS: dict[str, dict[str, Any]] = {
         "scene": {
             "ground": {"height_m": 0.0, "dig_area": {"x_m": [0.7, 1.8], "y_m": [-0.6, 0.6], "depth_m": 1.6}},
             "truck": {"position_m": [2.35, 0.0], "yaw_rad": 1.5707963267948966},
+        },
+    },
+    "truck-loading": {
+        "waypoints": [[1.2, 0.0, -1.1, -1.9], [1.25, 0.0, -0.3, -2.3], [1.1, 0.9, 0.9, -2.6], [0.0, 1.7, 1.3, -2.2],
+                      [0.0, 1.9, 1.2, -1.0], [1.27, 1.27, 0.9, -1.0], [1.6, 0.0, 0.35, -1.4], [1.45, 0.0, -1.05, -1.6]],
+        "dump_waypoint": 3,
+        "payload_kg": 70.0,
+        "eta": 0.5,
+        "scene": {
+            "ground": {"height_m": 0.0, "dig_area": {"x_m": [0.7, 1.8], "y_m": [-0.6, 0.6], "depth_m": 1.6}},
+            "truck": {"position_m": [0.0, 2.35], "yaw_rad": 3.141592653589793},
         },
     },
 }
@@ -467,7 +490,7 @@ def _schema_error(text: bytes, message: str, where: str) -> RequestError:
         if path:
             key = re.search(r"`(.*)`", what)
             return RequestError(f"{at}: missing {shorten(key.group(1) if key else what)}")
-        return RequestError(f"{at}: missing 'waypoints' (a list of [x, z, pitch])")
+        return RequestError(f"{at}: missing 'waypoints' (a list of [x, z, pitch] or [x, y, z, pitch])")
     expected = re.match(r"Expected `([^`]+)`(?:, got `([^`]+)`)?", what)
     if not expected:
         return RequestError(f"{at}: {what}")
@@ -477,7 +500,8 @@ def _schema_error(text: bytes, message: str, where: str) -> RequestError:
     waypoint = re.match(r"\$\.waypoints\[\d+\]", path)
     if waypoint:  # a waypoint or one of its numbers: name the waypoint, quote all of it
         name, value = _locate(document, waypoint.group(0), None)
-        return RequestError(f"{where}: {name}: must be [x, z, pitch] numbers, got {shorten(value)}")
+        return RequestError(f"{where}: {name}: must be [x, z, pitch] or [x, y, z, pitch] numbers, "
+                            f"got {shorten(value)}")
     name, value = _locate(document, path, got)
     kinds = " or ".join(_JSON_TYPES.get(t, t) for t in want.split(" | "))
     return RequestError(f"{where}: {name or _field(path)}: must be {kinds}, got {shorten(value)}")

@@ -79,22 +79,24 @@ def manual_row(request: PlanRequest, robot) -> dict:
     import time
 
     from workbench.baselines import manual_operation
-    from workbench.dynamics import ArmDynamics
+    from workbench.dynamics import dynamics_of
     from workbench.path import joint_path
+    from workbench.robot import machine_of
     from workbench.planner.objective import energy_measures
     from workbench.verify import verify
 
     start = time.perf_counter()
-    limits = request.joint_limits(robot.limits)
+    robot = machine_of(robot) if request.spatial else robot
+    limits = request.joint_limits(robot.limits, robot.joint_names)
     path = joint_path(robot, np.array(request.waypoints))
     traj = manual_operation(path, limits)
-    dynamics = ArmDynamics(robot, request.payload_kg)
+    dynamics = dynamics_of(robot, request.payload_kg)
     samples = traj.sample(request.sample_rate_hz, dynamics)
     # PlanRequest.gravity is typed str, but validate() keeps it one of Gravity's values (request.py owns the type).
     ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian)  # type: ignore[arg-type]
     return {
         "time_s": traj.duration,
-        "energy": energy_measures(samples, traj.duration, robot, dynamics, robot.hydraulics)[request.energy],
+        "energy": energy_measures(samples, traj.duration, robot, dynamics, robot.pump_circuit)[request.energy],
         "peak_velocity_ratio": float(ver.ratios["velocity"].max()),
         "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()),
         "peak_jerk_ratio": float(ver.ratios["jerk"].max()),

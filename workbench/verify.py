@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from workbench.dynamics import ArmDynamics, Gravity
-from workbench.hydraulics import HydraulicModel, hydraulic_state
-from workbench.kinematics import tip_pose
+from workbench.dynamics import Gravity, dynamics_of
+from workbench.hydraulics import PumpCircuit, hydraulic_state
+from workbench.kinematics import machine_tip_pose, tip_pose
 from workbench.path import CartesianPath
-from workbench.robot import JointLimits, RobotModel
+from workbench.robot import JointLimits, RobotModel, has_swing
+from workbench.spatial_path import SwingCurve
 
 LIMIT_TOLERANCE = 1e-3  # relative slack on every limit (finite-difference and sampling noise)
 PATH_TOLERANCE_M = 1e-3  # bucket-tip distance from the requested curve
@@ -43,10 +44,10 @@ class Violation:
 
 @dataclass(frozen=True)
 class HydraulicLimits:
-    """What the hydraulic check compares with: the machine's cylinders and pump, and the power
-    available in this plan's work mode (W)."""
+    """What the hydraulic check compares with: what the pump feeds (the cylinders; on the machine the
+    swing motor too) and the pump, and the power available in this plan's work mode (W)."""
 
-    model: HydraulicModel
+    model: PumpCircuit
     power_w: float
 
 
@@ -56,8 +57,8 @@ HYDRAULIC_KINDS = ("pressure", "pump_flow", "pump_power")
 def ratio_names(robot: RobotModel) -> dict[str, tuple[str, ...]]:
     """What each entry of :attr:`Verification.ratios` is, per kind: the joints, cylinders or pump."""
     names = {kind: robot.joint_names for kind in ("velocity", "acceleration", "jerk", "effort")}
-    if robot.hydraulics is not None:
-        names |= {"pressure": tuple(c.name for c in robot.hydraulics.cylinders), "pump_flow": ("pump",),
+    if robot.pump_circuit is not None:
+        names |= {"pressure": robot.pump_circuit.actuator_names, "pump_flow": ("pump",),
                   "pump_power": ("pump",)}
     return names
 
@@ -145,7 +146,7 @@ def verify(
     q: npt.NDArray[np.float64],
     payload_kg: float,
     gravity: Gravity,
-    curve: CartesianPath | None = None,
+    curve: CartesianPath | SwingCurve | None = None,
     check_torque: bool = True,
     check_jerk: bool = True,
     hydraulics: HydraulicLimits | None = None,
@@ -168,7 +169,7 @@ def verify(
     """
     h = float(t[1] - t[0])
     qd, qdd, qddd = finite_differences(q, h)
-    dynamics = ArmDynamics(robot, payload_kg)
+    dynamics = dynamics_of(robot, payload_kg)
     tau = dynamics.inverse_dynamics(q, qd, qdd)
     tau_full = tau
     if gravity == "compensated":
@@ -181,8 +182,9 @@ def verify(
         pump = hydraulics.model.pump
         values |= {"pressure": np.maximum(state.cap_pressure, state.rod_pressure),
                    "pump_flow": state.pump_flow[:, None], "pump_power": state.pump_power[:, None]}
-        bounds |= {"pressure": pump.relief_pa, "pump_flow": pump.max_flow_m3s, "pump_power": hydraulics.power_w}
-        names |= {"pressure": tuple(c.name for c in hydraulics.model.cylinders), "pump_flow": ("pump",),
+        bounds |= {"pressure": hydraulics.model.relief_pa, "pump_flow": pump.max_flow_m3s,
+                   "pump_power": hydraulics.power_w}
+        names |= {"pressure": hydraulics.model.actuator_names, "pump_flow": ("pump",),
                   "pump_power": ("pump",)}
     peaks, ratios, violations = {}, {}, []
     for kind, value in values.items():
@@ -200,8 +202,10 @@ def verify(
     return Verification(ratios, peaks, path_err, pitch_err, rest, qddd / limits.jerk, violations)
 
 
-def path_deviation(robot: RobotModel, q: npt.NDArray[np.float64], curve: CartesianPath) -> tuple[float, float]:
-    """Largest bucket-tip distance (m) and pitch error (rad) of joint angles q (K, n) from ``curve``."""
-    pose = tip_pose(robot, q)
-    dist, nearest = curve.nearest(pose[:, :2])
-    return float(dist.max()), float(np.abs(np.angle(np.exp(1j * (pose[:, 2] - nearest[:, 2])))).max())
+def path_deviation(robot: RobotModel, q: npt.NDArray[np.float64],
+                   curve: CartesianPath | SwingCurve) -> tuple[float, float]:
+    """Largest bucket-tip distance (m) and pitch error (rad) of joint angles q (K, n) from ``curve``
+    (the arm's ``(x, z, pitch)`` curve, or the machine's ``(x, y, z, pitch)`` one)."""
+    pose = machine_tip_pose(robot, q) if has_swing(robot) else tip_pose(robot, q)
+    dist, nearest = curve.nearest(pose[:, :-1])
+    return float(dist.max()), float(np.abs(np.angle(np.exp(1j * (pose[:, -1] - nearest[:, -1])))).max())

@@ -54,7 +54,7 @@ def _replace_waypoint(request: PlanRequest, k: int, waypoint: tuple[float, float
     return request.updated(waypoints=tuple(wps))
 
 
-def _waypoint(request: PlanRequest, k: int) -> tuple[float, float, float]:
+def _waypoint(request: PlanRequest, k: int) -> tuple[float, ...]:
     if not 0 <= k < len(request.waypoints):
         raise EditError(f"waypoint {k + 1}: there are only {len(request.waypoints)} waypoints")
     return request.waypoints[k]

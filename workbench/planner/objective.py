@@ -37,8 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.dynamics import ArmDynamics
-from workbench.hydraulics import HydraulicModel, hydraulic_energy, hydraulic_state
+from workbench.dynamics import RobotDynamics
+from workbench.hydraulics import PumpCircuit, hydraulic_energy, hydraulic_state
 from workbench.robot import RobotModel
 from workbench.trajectory import Samples
 
@@ -108,8 +108,8 @@ MEASURE_KEYS = {"effort": "effort", "torque": "torque", "hydraulic": "hydraulic_
 """Key in :func:`energy_measures`' result of each measure a request can optimise."""
 
 
-def energy_measures(samples: Samples, duration: float, robot: RobotModel, dynamics: ArmDynamics,
-                    hydraulics: HydraulicModel | None) -> dict[str, float]:
+def energy_measures(samples: Samples, duration: float, robot: RobotModel, dynamics: RobotDynamics,
+                    hydraulics: PumpCircuit | None) -> dict[str, float]:
     """All measures of a sampled plan: ``effort`` and ``torque`` (s, trapezoid over the samples up
     to T: rest after it costs nothing) and ``hydraulic_j`` (J; NaN without a hydraulic model)."""
     t = np.minimum(samples.t, duration)

@@ -11,11 +11,12 @@ from __future__ import annotations
 import enum
 import time
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from workbench.request import PlanRequest, RequestError
-from workbench.hydraulics import HydraulicModel, HydraulicState, hydraulic_state
+from workbench.hydraulics import HydraulicState, PumpCircuit, hydraulic_state
 from workbench.clearance import path_clearance
 from workbench.path import JointPath, PathError, joint_path
 from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, scp
@@ -28,10 +29,13 @@ from workbench.planner.objective import (
     reference_description,
 )
 from workbench.planner.problem import Backend, PlanningProblem, SolveStatus, build_problem
-from workbench.robot import JointLimits, RobotModel
+from workbench.robot import JointLimits, RobotDescriptionError, RobotModel, machine_of
 from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
 from workbench.verify import Gravity, HydraulicLimits, Verification, path_deviation, verify
 from workbench.work_bounds import check_samples, duration_lower_bound
+
+if TYPE_CHECKING:
+    from workbench.planner.cycle import CycleMetrics
 
 MAX_WARM_CHAIN = 16  # warm-started plans in a row (WarmPlanner) before one from scratch
 REFERENCES = ReferenceCache()
@@ -94,9 +98,13 @@ class PlanOutcome:
         reference: T_ref and E_ref of the objective and how they were had.
         energies: every energy measure of the plan: ``effort``, ``torque`` (s), ``hydraulic_j`` (J).
         hydraulic: cylinder and pump state at every sample, without a hydraulic model None.
-        hydraulic_model: the cylinders and pump it was computed with.
+        hydraulic_model: what the pump feeds (the cylinders, on the machine the swing motor too) and the pump
+            it was computed with.
         power_w: the available pump power the plan respects (W), or None.
         warm_started: the convex loop started from another plan's profile (``warm`` in :func:`plan`).
+        robot: the model it was planned on (the machine with its swing for ``(x, y, z, pitch)`` waypoints).
+        legs: a loading cycle's (loaded, return) outcomes (:mod:`workbench.planner.cycle`), else empty.
+        cycle: a loading cycle's metrics, else None.
     """
 
     status: PlanStatus
@@ -119,9 +127,12 @@ class PlanOutcome:
     reference: Reference | None = None
     energies: dict[str, float] = field(default_factory=dict)
     hydraulic: HydraulicState | None = None
-    hydraulic_model: HydraulicModel | None = None
+    hydraulic_model: PumpCircuit | None = None
     power_w: float | None = None
     warm_started: bool = False
+    robot: RobotModel | None = None
+    legs: tuple[PlanOutcome, ...] = ()
+    cycle: CycleMetrics | None = None
 
     @property
     def ok(self) -> bool:
@@ -171,6 +182,10 @@ def plan(
     starts linearised there, with its tightened rows, instead of from a solve without
     the non-convex limits; the plan is verified just the same. Ignored if it does not fit.
     """
+    if request.dump_waypoint is not None:
+        from workbench.planner.cycle import plan_cycle  # it plans each leg here
+
+        return plan_cycle(request, robot, backend, warm)
     start = time.perf_counter()
     if request.energy == "hydraulic" and backend != REFERENCE_BACKEND:
         outcome = _plan_with(request, robot, REFERENCE_BACKEND, start, warm)
@@ -279,22 +294,28 @@ def _plan_with(
 ) -> PlanOutcome:
     """:func:`plan` with one back end; ``start`` is when the request arrived (perf_counter)."""
     try:
+        robot = machine_of(robot) if request.spatial else robot
         request = request.validate(robot.joint_names)
         solve = _backend(backend)
         if request.energy == "hydraulic" and robot.hydraulics is None:
             raise RequestError("energy: 'hydraulic' needs the robot's hydraulics (hydraulics.yaml next to the URDF)")
     except RequestError as exc:
         return PlanOutcome(PlanStatus.INVALID_INPUT, str(exc), request)
+    except RobotDescriptionError as exc:  # (x, y, z, pitch) waypoints for a URDF without a swing
+        return PlanOutcome(PlanStatus.INVALID_INPUT, f"waypoints: [x, y, z, pitch] needs the machine's swing ({exc})",
+                           request)
     limits = request.joint_limits(robot.limits, robot.joint_names)
     try:
         path = joint_path(robot, np.array(request.waypoints))
     except PathError as exc:
-        return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment)
+        return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment,
+                           robot=robot)
     clearance = path_clearance(robot, request.scene, path)  # the path, not its timing, meets the obstacles
     if not clearance.ok:
-        return PlanOutcome(PlanStatus.UNREACHABLE, clearance.message, request, limits, path, segment=clearance.segment)
+        return PlanOutcome(PlanStatus.UNREACHABLE, clearance.message, request, limits, path, segment=clearance.segment,
+                           robot=robot)
     power_w = _power_w(request, robot)
-    base = PlanOutcome(PlanStatus.INFEASIBLE, "", request, limits, path, power_w=power_w)
+    base = PlanOutcome(PlanStatus.INFEASIBLE, "", request, limits, path, power_w=power_w, robot=robot)
 
     def report(state: scp.LoopState | None, status: SolveStatus) -> SolverReport:
         elapsed = time.perf_counter() - start
@@ -323,7 +344,8 @@ def _plan_with(
     too_long = check_samples(duration_lower_bound(problem.s, problem.velocity.b_max), request.sample_rate_hz)
     if too_long:
         return replace(base, status=PlanStatus.INVALID_INPUT, message=too_long)
-    hydraulic_limits = None if power_w is None or robot.hydraulics is None else HydraulicLimits(robot.hydraulics, power_w)
+    circuit = robot.pump_circuit
+    hydraulic_limits = None if power_w is None or circuit is None else HydraulicLimits(circuit, power_w)
     gravity: Gravity = "compensated" if request.gravity == "compensated" else "included"
 
     def check(b: np.ndarray) -> tuple[TimedTrajectory, np.ndarray, Verification]:
@@ -350,14 +372,13 @@ def _plan_with(
     samples = traj.sample(request.sample_rate_hz, dynamics)
     path_error, pitch_error = path_deviation(robot, samples.q, path.cartesian)
     ver = replace(ver, path_error_m=path_error, pitch_error_rad=pitch_error)
-    energies = energy_measures(samples, traj.duration, robot, dynamics, robot.hydraulics)
+    energies = energy_measures(samples, traj.duration, robot, dynamics, circuit)
     out = replace(
         base, status=PlanStatus.OK, problem=state.problem, b=state.b, trajectory=traj, samples=samples,
         verification=ver, time_s=traj.duration, energy=energies[MEASURE_KEYS[request.energy]],
         solver=report(state, state.last_status), jerk_scale=state.jerk_scale if problem.jerk is not None else None,
-        power_scale=state.power_scale, energies=energies, hydraulic_model=robot.hydraulics,
-        hydraulic=None if robot.hydraulics is None else hydraulic_state(robot.hydraulics, samples.q, samples.qd,
-                                                                          samples.tau),
+        power_scale=state.power_scale, energies=energies, hydraulic_model=circuit,
+        hydraulic=None if circuit is None else hydraulic_state(circuit, samples.q, samples.qd, samples.tau),
     )
     inaccurate = state.last_status is SolveStatus.INACCURATE
     if not ver.passed:

@@ -270,7 +270,7 @@ def build_problem(robot, path, request, limits, eta: float | None = None, power_
 
     Returns the problem and the dynamics (with the payload) it was built from.
     """
-    from workbench.dynamics import ArmDynamics, path_dynamics
+    from workbench.dynamics import dynamics_of, path_dynamics
     from workbench.hydraulic_limits import flow_bound, flow_per_speed, power_rows, pressure_rows, pump_rows
     from workbench.limits import acceleration_rows, torque_rows, velocity_bound
 
@@ -278,7 +278,7 @@ def build_problem(robot, path, request, limits, eta: float | None = None, power_
     mid = (s[1:] + s[:-1]) / 2
     q, dq, _, _ = path.evaluate(s)
     q_m, dq_m, ddq_m, _ = path.evaluate(mid)
-    dynamics = ArmDynamics(robot, request.payload_kg)
+    dynamics = dynamics_of(robot, request.payload_kg)
     dyn_mid = path_dynamics(dynamics, mid, q_m, dq_m, ddq_m)
     acc = acceleration_rows(dq_m, ddq_m, limits.acceleration)
     torque = torque_rows(dyn_mid, limits.effort, request.gravity)
@@ -288,14 +288,14 @@ def build_problem(robot, path, request, limits, eta: float | None = None, power_
         energy, effort = torque_rows(dyn_mid, robot.limits.effort, "included"), robot.limits.effort
     velocity = velocity_bound(dq, limits.velocity)
     pressure = power = pump = None
-    hyd = robot.hydraulics
+    hyd = robot.pump_circuit
     if hyd is not None and (request.hydraulics or request.energy == "hydraulic"):
         cap, rod = hyd.cap_areas, hyd.rod_areas
         arms_mid = hyd.moment_arms(q_m)
-        pump = pump_rows(dyn_mid, dq_m, arms_mid, cap, rod, hyd.pump.margin_pa)
+        pump = pump_rows(dyn_mid, dq_m, arms_mid, hyd.flow_arms(q_m), cap, rod, hyd.pump.margin_pa)
         if request.hydraulics:
-            pressure = pressure_rows(dyn_mid, arms_mid, cap, rod, hyd.pump.relief_pa)
-            flow = flow_bound(flow_per_speed(dq, hyd.moment_arms(q), cap, rod), hyd.pump.max_flow_m3s)
+            pressure = pressure_rows(dyn_mid, arms_mid, cap, rod, hyd.relief_pa)
+            flow = flow_bound(flow_per_speed(dq, hyd.flow_arms(q), cap, rod), hyd.pump.max_flow_m3s)
             velocity = VelocityBound(b_max=np.minimum(velocity.b_max, flow))
             if power_w is not None:
                 power = power_rows(pump, power_w)

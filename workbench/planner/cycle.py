@@ -1,0 +1,189 @@
+"""A loading cycle: carry the payload to the dump waypoint, tip it out, return empty.
+
+A request with ``dump_waypoint`` d is planned as three legs, each rest to rest and verified on
+its own by :func:`~workbench.planner.pipeline.plan`: the **loaded** leg through waypoints 0…d
+with ``payload_kg``; the **dump**, waypoint d → d+1, where the bucket opens over the truck (with
+the payload: the load leaves as the bucket turns, so the limits are held with all of it, and the
+energy is that much on the safe side); and the **return** leg through waypoints d+1…W−1 with
+the bucket empty. The stops are an operator's too (over the truck, before the swing back), and
+they keep the turn of the bucket at the dump, a corner of the path, out of a moving leg, where
+the jerk limit cannot be met at any useful speed. The cycle starts with the bucket filled in
+the dig and ends there, open for the next fill; the digging stroke itself, against the soil, is
+not modelled.
+
+The legs share one objective: each is planned with the cycle's references, the sums of the
+legs' task references (T_ref, E_ref of :mod:`workbench.planner.objective`), so the solver weight
+w is the same on all and ``w·ΣT + (1 − w)·ΣE``, the normalised objective of the whole cycle, is
+minimised leg by leg (the legs meet at rest, so they do not constrain each other).
+
+The cycle's outcome is a :class:`~workbench.planner.pipeline.PlanOutcome` whose samples,
+verification, hydraulic state, duration and energies are the legs' joined on one clock (each leg
+follows the previous one's last sample); its ``path``, ``problem``, ``trajectory`` and ``b`` are
+the loaded leg's, and ``legs`` holds every leg's outcome.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, fields, replace
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from workbench.hydraulics import HydraulicState
+from workbench.path import PathError, joint_path
+from workbench.request import PlanRequest, RequestError
+from workbench.robot import RobotModel, machine_of
+from workbench.trajectory import Samples
+from workbench.verify import Verification
+
+if TYPE_CHECKING:
+    from workbench.planner.pipeline import PlanOutcome
+
+LEG_NAMES = ("loaded leg", "dump", "return leg")
+
+
+@dataclass(frozen=True)
+class CycleMetrics:
+    """What a loading cycle yields (the ``cycle`` block of a trajectory file).
+
+    Attributes:
+        cycle_time_s: both legs' planned durations (s).
+        leg_times_s: (loaded, dump, return) durations (s).
+        payload_kg: what one cycle loads (kg).
+        tonnes_per_hour: payload per cycle at this cycle time, repeated without pause (t/h).
+        energy_per_tonne: the plan's energy measure over the cycle per tonne loaded (its unit per t);
+            None with no payload.
+        pump_energy_kj_per_tonne: the pump's energy over the cycle per tonne (kJ/t); None with no
+            payload or no hydraulic model.
+    """
+
+    cycle_time_s: float
+    leg_times_s: tuple[float, ...]
+    payload_kg: float
+    tonnes_per_hour: float
+    energy_per_tonne: float | None
+    pump_energy_kj_per_tonne: float | None
+
+    def as_dict(self) -> dict:
+        return {f.name: list(v) if isinstance(v := getattr(self, f.name), tuple) else v for f in fields(self)}
+
+
+def cycle_legs(request: PlanRequest) -> tuple[PlanRequest, PlanRequest, PlanRequest]:
+    """The loaded leg, the dump and the return leg of a validated cycle request (``dump_waypoint`` set)."""
+    d = request.dump_waypoint
+    if d is None:
+        raise ValueError("not a cycle: the request has no dump_waypoint")
+    wps = request.waypoints
+    loaded = request.updated(waypoints=wps[: d + 1], dump_waypoint=None)
+    return loaded, loaded.updated(waypoints=wps[d : d + 2]), loaded.updated(waypoints=wps[d + 1 :], payload_kg=0.0)
+
+
+def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: PlanOutcome | None = None) -> PlanOutcome:
+    """Plan a loading cycle (see the module's docstring); ``warm``: a cycle's previous outcome."""
+    from workbench.planner.pipeline import PlanOutcome, PlanStatus, plan
+
+    try:
+        plan_robot = machine_of(robot) if request.spatial else robot
+        request = request.validate(plan_robot.joint_names)
+    except RequestError as exc:
+        return PlanOutcome(PlanStatus.INVALID_INPUT, str(exc), request)
+    legs: tuple[PlanRequest, ...] = cycle_legs(request)
+    reference = _cycle_reference(legs, plan_robot, backend)
+    if reference is not None:
+        legs = tuple(leg.updated(reference_time_s=reference[0], reference_energy=reference[1]) for leg in legs)
+    warm_legs = warm.legs if warm is not None and len(warm.legs) == len(legs) else (None,) * len(legs)
+    d = request.dump_waypoint or 0
+    offset = (0, d, d + 1)
+    outcomes: list[PlanOutcome] = []
+    for name, leg, first, leg_warm in zip(LEG_NAMES, legs, offset, warm_legs):
+        out = plan(leg, robot, backend=backend, warm=leg_warm)
+        if not out.ok:
+            where = f"{name} (waypoints {first + 1}–{first + len(leg.waypoints)})"
+            return replace(out, request=request, message=f"{where}: {renumbered(out.message, first)}",
+                           waypoint=None if out.waypoint is None else out.waypoint + first,
+                           segment=None if out.segment is None else out.segment + first, legs=tuple(outcomes) + (out,))
+        outcomes.append(out)
+    return joined(request, outcomes)
+
+
+def renumbered(message: str, first: int) -> str:
+    """A leg's message with its waypoint and segment numbers as the cycle's (the leg starts at
+    the cycle's 0-based waypoint ``first``)."""
+    def shift(match: re.Match) -> str:
+        word, k, also, m = match.groups()
+        return f"{word}{int(k) + first}" + (f"{also}{int(m) + first}" if also else "")
+
+    return re.sub(r"(segment |waypoints? |→ )(\d+)(?:( and )(\d+))?", shift, message)
+
+
+def _cycle_reference(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: str) -> tuple[float, float] | None:
+    """ΣT_ref, ΣE_ref of the legs' task references, or None if a leg has none yet (its plan says why)."""
+    from workbench.planner import REFERENCE_BACKEND, scp
+    from workbench.planner.pipeline import _backend, task_reference
+
+    first = legs[0]
+    if first.reference_time_s is not None and first.reference_energy is not None:
+        return first.reference_time_s, first.reference_energy
+    solve = _backend(REFERENCE_BACKEND if first.energy == "hydraulic" else backend)
+    total_t = total_e = 0.0
+    for leg in legs:
+        try:
+            path = joint_path(robot, np.array(leg.waypoints))
+            ref = task_reference(leg, robot, path, leg.joint_limits(robot.limits, robot.joint_names), solve)
+        except (PathError, RequestError, scp.SolveFailed):
+            return None
+        total_t, total_e = total_t + ref.time_s, total_e + ref.energy
+    return total_t, total_e
+
+
+def joined(request: PlanRequest, legs: list[PlanOutcome]) -> PlanOutcome:
+    """The cycle's outcome from its verified legs (each leg's first sample, the previous leg's last
+    pose at rest, is dropped from the joined clock)."""
+    samples = [leg.samples for leg in legs if leg.samples is not None]
+    vers = [leg.verification for leg in legs if leg.verification is not None]
+    reports = [leg.solver for leg in legs if leg.solver is not None]
+    if not len(samples) == len(vers) == len(reports) == len(legs):
+        raise ValueError("every leg must be a verified plan")
+    starts = np.cumsum([0.0] + [float(sm.t[-1]) for sm in samples[:-1]])
+
+    def join(arrays: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate([arrays[0]] + [x[1:] for x in arrays[1:]])
+
+    def each(kind: str) -> np.ndarray:
+        return join([getattr(sm, kind) for sm in samples])
+
+    joined_samples = Samples(join([start + sm.t for start, sm in zip(starts, samples)]), each("q"), each("qd"),
+                             each("qdd"), each("qddd"), each("tau"), samples[0].rate_hz)
+    ver = Verification(
+        ratios={k: np.max([v.ratios[k] for v in vers], axis=0) for k in vers[0].ratios},
+        peaks={k: np.max([v.peaks[k] for v in vers], axis=0) for k in vers[0].peaks},
+        path_error_m=max(v.path_error_m for v in vers),
+        pitch_error_rad=max(v.pitch_error_rad for v in vers),
+        rest_ratio=max(v.rest_ratio for v in vers),
+        jerk_ratio=join([v.jerk_ratio for v in vers]),
+        violations=[replace(x, time_s=x.time_s + start) for start, v in zip(starts, vers) for x in v.violations],
+    )
+    states = [leg.hydraulic for leg in legs if leg.hydraulic is not None]
+    hydraulic = None if len(states) < len(legs) else HydraulicState(
+        **{f.name: join([getattr(h, f.name) for h in states]) for f in fields(HydraulicState)})
+    energies = {k: sum(leg.energies[k] for leg in legs) for k in legs[0].energies}
+    time_s, energy = sum(leg.time_s for leg in legs), sum(leg.energy for leg in legs)
+    solver = replace(reports[0], iterations=sum(r.iterations for r in reports),
+                     scp_iterations=sum(r.scp_iterations for r in reports), solves=sum(r.solves for r in reports),
+                     plan_time_s=sum(r.plan_time_s for r in reports), history=[h for r in reports for h in r.history])
+    tonnes = request.payload_kg / 1000.0
+    pump_j = energies.get("hydraulic_j", math.nan)
+    metrics = CycleMetrics(
+        cycle_time_s=time_s, leg_times_s=tuple(leg.time_s for leg in legs), payload_kg=request.payload_kg,
+        tonnes_per_hour=tonnes * 3600.0 / time_s,
+        energy_per_tonne=energy / tonnes if tonnes > 0 else None,
+        pump_energy_kj_per_tonne=pump_j / 1e3 / tonnes if tonnes > 0 and math.isfinite(pump_j) else None,
+    )
+    messages = [leg.message for leg in legs]
+    message = messages[0] if len(set(messages)) == 1 else "; ".join(
+        f"{name}: {m}" for name, m in zip(LEG_NAMES, messages))
+    return replace(legs[0], request=request, message=message, samples=joined_samples, verification=ver,
+                   hydraulic=hydraulic, energies=energies, time_s=time_s, energy=energy, solver=solver,
+                   legs=tuple(legs), cycle=metrics, warm_started=any(leg.warm_started for leg in legs))
