@@ -163,3 +163,49 @@ def test_keep_out_boxes_and_the_trucks_cab_are_named(robot, lift, lift_path):
     cab = Scene(truck=Truck((1.45 - ahead, 0.0)))  # the cab's centre under the lift's top
     report = path_clearance(robot, cab, lift_path)
     assert not report.ok and "truck's cab" in report.message
+
+
+def test_the_machines_own_upper_structure_and_cab_swing_with_it(robot):
+    """Against the upper structure and the cab, which turn with the swing, the machine at any swing has the
+    planar arm's clearances (the same arm, the same solids, both turned); the undercarriage stays put."""
+    from workbench.robot import machine_of
+
+    machine = machine_of(robot)
+    rng = np.random.default_rng(7)
+    lim = robot.limits
+    q3 = lim.lower + rng.uniform(0.0, 1.0, (400, 3)) * (lim.upper - lim.lower)
+    segments = np.zeros(len(q3), int)
+    planar = clearance_of_configurations(robot, Scene(margin_m=0.3), q3, segments)
+    own = {"machine's own upper structure", "machine's own cab"}
+    near = {c.obstacle: c for c in planar.contacts if c.obstacle in own}
+    assert near, "some seeded poses come within the band of the cab or upper structure"
+    for psi in (0.7, -2.0):
+        q4 = np.column_stack([np.full(len(q3), psi), q3])
+        swung = clearance_of_configurations(machine, Scene(margin_m=0.3), q4, segments)
+        found = {c.obstacle: c for c in swung.contacts if c.obstacle in own}
+        assert found.keys() == near.keys()
+        for name, contact in near.items():
+            assert found[name].clearance_m == pytest.approx(contact.clearance_m, abs=1e-9)
+            c, s = math.cos(psi), math.sin(psi)
+            x, y, z = contact.point
+            assert np.allclose(found[name].point, (c * x - s * y, s * x + c * y, z), atol=1e-9)
+
+
+def test_truck_loading_is_clear_and_a_low_return_through_the_trucks_side_is_refused(robot):
+    """The built-in cycle keeps the margin on every leg; a return that swings back low from over the bed
+    passes into the truck's near side (its left: the truck faces −x), named by the cycle's segment."""
+    from workbench.planner.cycle import cycle_legs
+    from workbench.robot import machine_of
+
+    request = load_scenario("truck-loading")
+
+    machine = machine_of(robot)
+    for leg in cycle_legs(request):
+        report = path_clearance(machine, request.scene, joint_path(machine, np.array(leg.waypoints)))
+        assert report.ok and report.least >= request.scene.margin_m
+    low = request.updated(waypoints=request.waypoints[:5] + ((0.5, 1.4, 0.2, -1.4), (1.45, 0.0, -1.05, -1.6)), grid=100)
+    out = plan(low, robot)
+    assert out.status is PlanStatus.UNREACHABLE and out.segment == 4
+    assert out.message.startswith("return leg (waypoints 5–7): segment 5 (waypoint 5 → 6): the bucket passes into "
+                                  "the truck's left side")
+    assert -0.1 < float(out.message.split("clearance ")[1].split(" m")[0]) < 0
