@@ -220,3 +220,15 @@ def test_jerk_excess_is_charged_to_the_sample_row_and_both_neighbours():
         np.testing.assert_allclose(tightened_jerk_scale(scale, traj, t, ratio), expected, rtol=1e-15)
         shuffled = rng.permutation(len(t))  # the samples in any order
         np.testing.assert_allclose(tightened_jerk_scale(scale, traj, t[shuffled], ratio[shuffled]), expected, rtol=1e-15)
+
+
+def test_the_lift_planned_on_the_machine_with_the_swing_still_is_the_planar_plan():
+    """[x, 0, z, pitch] waypoints plan the four-joint machine: the swing stays at 0 and the plan is the planar
+    arm's (the swing's rows are empty, its motor still, the spatial dynamics the planar ones)."""
+    planar = lift().updated(grid=200)
+    spatial = planar.updated(waypoints=tuple((x, 0.0, z, p) for x, z, p in planar.waypoints))
+    a, b = plan(planar, robot()), plan(spatial, robot())
+    assert a.ok and b.ok and b.robot.joint_names[0] == "swing_joint" and a.robot.joint_names == robot().joint_names
+    assert b.time_s == pytest.approx(a.time_s, rel=1e-6) and b.energy == pytest.approx(a.energy, rel=1e-6)
+    assert np.abs(b.samples.q[:, 0]).max() == 0.0
+    assert np.allclose(b.samples.q[:, 1:], a.samples.q, atol=1e-6)
