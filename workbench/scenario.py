@@ -22,8 +22,6 @@ from __future__ import annotations
 import ast
 import inspect
 import json
-import math
-import re
 from dataclasses import MISSING, fields, is_dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -50,13 +48,13 @@ from workbench.request import (
     shorten,
 )
 from workbench import worksite
+from workbench.scenario_errors import MAX_DEPTH as MAX_DEPTH  # re-exported: the limit belongs to the file format
+from workbench.scenario_errors import Schema, decode, utf8
 
 MAX_SCENARIO_BYTES = 1_000_000
 """Largest scenario file (and largest ``request`` block of a trajectory file), bytes; refused before reading."""
 MAX_TRAJECTORY_BYTES = 256_000_000
 """Largest trajectory file read as a scenario (only its ``format`` and ``request`` are decoded)."""
-MAX_DEPTH = 16
-"""Deepest nesting of arrays and objects in a scenario (a scenario needs 3)."""
 TRAJECTORY_FORMAT = "excavator-workbench/trajectory@1"
 SCHEMA_PATH = Path(__file__).with_name("scenario.schema.json")
 """The published JSON Schema of :class:`ScenarioFile` (regenerate: ``python -m workbench.scenario``)."""
@@ -217,6 +215,7 @@ class _TrajectoryHead(msgspec.Struct):
 _SCENARIO = msgspec.json.Decoder(ScenarioFile)
 _HEAD = msgspec.json.Decoder(_TrajectoryHead)
 _ANY = msgspec.json.Decoder()
+_SCHEMA = Schema(ScenarioFile, _SCENARIO, {path: struct for path, (struct, _) in SCENE_STRUCTS.items()})
 
 
 def json_schema() -> dict[str, Any]:
@@ -293,9 +292,9 @@ def parse_scenario(data: str | bytes, where: str = "scenario") -> PlanRequest:
     size = len(data)
     if size > MAX_TRAJECTORY_BYTES:
         raise RequestError(f"{where}: {size} bytes, larger than the {MAX_TRAJECTORY_BYTES} a file may hold")
-    text = _utf8(data, where, check=size <= MAX_SCENARIO_BYTES)
+    text = utf8(data, where, check=size <= MAX_SCENARIO_BYTES)
     too_big = f"{where}: larger than {MAX_SCENARIO_BYTES} bytes, the most a scenario file may hold"
-    head = _decode(text, _HEAD, where, too_big if size > MAX_SCENARIO_BYTES else None)
+    head = decode(text, _HEAD, where, _SCHEMA, too_big if size > MAX_SCENARIO_BYTES else None)
     if head.format is not UNSET and head.request is not UNSET:
         fmt = _ANY.decode(head.format)
         if fmt != TRAJECTORY_FORMAT:
@@ -305,7 +304,7 @@ def parse_scenario(data: str | bytes, where: str = "scenario") -> PlanRequest:
             raise RequestError(f"{where}: larger than {MAX_SCENARIO_BYTES} bytes, the most a scenario may hold")
     elif size > MAX_SCENARIO_BYTES:
         raise RequestError(f"{too_big}, and not a trajectory file (no 'format' and 'request')")
-    scenario = _decode(text, _SCENARIO, where)
+    scenario = decode(text, _SCENARIO, where, _SCHEMA)
     try:
         return scenario.to_request().validate()
     except RequestError as exc:
@@ -383,188 +382,6 @@ def load_scenario(name_or_file: str | Path) -> PlanRequest:
             f"scenario {shorten(str(name_or_file))}: no such built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or file"
         )
     return read_scenario_file(path)
-
-
-# ---------------------------------------------------------------------------------------------
-# Errors: msgspec's messages name a path (``$.limits.velocity[...]``) and JSON types; these turn
-# them into messages that name the field and quote the value.
-
-_BOM = b"\xef\xbb\xbf"
-_NON_FINITE = (b"-Infinity", b"Infinity", b"NaN")
-# A JSON string (skipped, so digits inside strings are not taken for numbers) or a number.
-_TOKEN = re.compile(rb'"(?:[^"\\]|\\.)*"|(-?\d+(?:\.\d+)?(?:[eE][+-]?\d+)?)')
-_PATH_STEP = re.compile(r"\.(\w+)|\[(\d+)\]|\[\.\.\.\]")
-_JSON_TYPES = {"float": "a number", "int": "an integer", "bool": "true or false (a bool)", "str": "a string",
-               "array": "a list", "object": "an object", "null": "null"}
-
-
-def _utf8(data: str | bytes, where: str, check: bool) -> bytes:
-    """``data`` as UTF-8 bytes without a BOM; ``check``: prove it is UTF-8 here (msgspec only checks
-    inside strings), with the offending byte in the message."""
-    if isinstance(data, str):
-        try:
-            data = data.encode("utf-8")
-        except UnicodeEncodeError as exc:
-            raise RequestError(f"{where}: not UTF-8 text (character {exc.start}: {exc.reason})") from None
-    data = bytes(data)
-    if check:
-        try:
-            data.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise RequestError(f"{where}: not UTF-8 text (byte {exc.start}: {exc.reason})") from None
-    return data[len(_BOM):] if data.startswith(_BOM) else data
-
-
-def _decode(text: bytes, decoder: msgspec.json.Decoder, where: str, too_big: str | None = None) -> Any:
-    try:
-        return decoder.decode(text)
-    except RecursionError:
-        if too_big:
-            raise RequestError(f"{too_big} (and nested too deep to be a trajectory file)") from None
-        raise RequestError(f"{where}: nested deeper than {MAX_DEPTH} levels of arrays and objects") from None
-    except msgspec.ValidationError as exc:  # (a subclass of DecodeError)
-        raise _schema_error(text, str(exc), where) from None
-    except msgspec.DecodeError as exc:  # a syntax error
-        raise _syntax_error(text, str(exc), where, too_big) from None
-
-
-def _syntax_error(text: bytes, message: str, where: str, too_big: str | None) -> RequestError:
-    if "UTF-8" in message:
-        return RequestError(f"{where}: not UTF-8 text ({message})")
-    prefix = f"{too_big}, and not a trajectory file" if too_big else f"{where}"
-    found = re.search(r"\(byte (\d+)\)", message)
-    if not found:
-        return RequestError(f"{prefix}: not valid JSON ({message})")
-    pos = int(found.group(1))
-    for token in _NON_FINITE:
-        start = pos - 1 if token.startswith(b"-") else pos
-        if text.startswith(token, start):
-            name = _path_of_bad_token(text, start, len(token))
-            return RequestError(f"{where}: {name}{token.decode()} is not allowed (strict JSON: numbers must be finite)")
-    line = text.count(b"\n", 0, pos) + 1
-    column = pos - (text.rfind(b"\n", 0, pos) + 1) + 1
-    reason = message.removeprefix("JSON is malformed: ").replace(found.group(0), "").strip()
-    return RequestError(f"{prefix}: not valid JSON (line {line}, column {column}: {reason})")
-
-
-def _path_of_bad_token(text: bytes, start: int, length: int) -> str:
-    """``"field: "`` of a NaN/Infinity token at ``text[start:]``, or ``""``: the token replaced by a
-    number beyond float range, which every field of the schema refuses, so the decoder names the place."""
-    try:
-        _SCENARIO.decode(text[:start] + b"1e999" + text[start + length:])
-    except msgspec.ValidationError as exc:
-        _, _, path = str(exc).partition(" - at `")
-        return f"{_field(path.rstrip('`')).partition('[...]')[0]}: " if path else ""
-    except (msgspec.DecodeError, RecursionError):
-        pass
-    return ""
-
-
-def _schema_error(text: bytes, message: str, where: str) -> RequestError:
-    """The :class:`RequestError` of msgspec's ``message`` ("Expected `bool`, got `int` - at `$.jerk`")."""
-    nested = RequestError(f"{where}: nested deeper than {MAX_DEPTH} levels of arrays and objects")
-    what, _, path = message.partition(" - at `")
-    path = path.rstrip("`")
-    try:
-        document = _ANY.decode(text)  # to quote the value; only when there is an error to report
-    except RecursionError:
-        return nested
-    except msgspec.ValidationError:  # a number beyond what msgspec decodes at all
-        document = None
-    if document is not None and _depth_beyond(document, MAX_DEPTH):
-        return nested
-    at = f"{where}: {_field(path)}" if path else where
-    if "out of range" in what:
-        return RequestError(f"{at}: {_beyond_float_range(text)}")
-    if what.startswith("Object contains unknown field"):
-        nested = SCENE_STRUCTS.get(re.sub(r"\[\d+\]", "", _field(path)))
-        if nested is not None:  # a key of the scene: msgspec names the first one
-            known = sorted(nested[0].__struct_fields__)
-            key = re.search(r"`(.*)`", what)
-            return RequestError(f"{at}: unknown key {shorten(key.group(1) if key else what)}; allowed: {known}")
-        known = sorted(ScenarioFile.__struct_fields__)
-        keys = ", ".join(sorted(shorten(k) for k in set(document) - set(known)))
-        keys = keys if len(keys) <= 4 * MAX_QUOTE else keys[: 4 * MAX_QUOTE - 1] + "…"
-        return RequestError(f"{at}: unknown key(s) {keys}; allowed: {known}")
-    if what.startswith("Object missing required field"):
-        if path:
-            key = re.search(r"`(.*)`", what)
-            return RequestError(f"{at}: missing {shorten(key.group(1) if key else what)}")
-        return RequestError(f"{at}: missing 'waypoints' (a list of [x, z, pitch] or [x, y, z, pitch])")
-    expected = re.match(r"Expected `([^`]+)`(?:, got `([^`]+)`)?", what)
-    if not expected:
-        return RequestError(f"{at}: {what}")
-    want, got = expected.groups()
-    if not path:
-        return RequestError(f"{where}: expected a JSON object, got {got or want}")
-    waypoint = re.match(r"\$\.waypoints\[\d+\]", path)
-    if waypoint:  # a waypoint or one of its numbers: name the waypoint, quote all of it
-        name, value = _locate(document, waypoint.group(0), None)
-        return RequestError(f"{where}: {name}: must be [x, z, pitch] or [x, y, z, pitch] numbers, "
-                            f"got {shorten(value)}")
-    name, value = _locate(document, path, got)
-    kinds = " or ".join(_JSON_TYPES.get(t, t) for t in want.split(" | "))
-    return RequestError(f"{where}: {name or _field(path)}: must be {kinds}, got {shorten(value)}")
-
-
-def _field(path: str) -> str:
-    """``waypoints[0][2]`` of msgspec's ``$.waypoints[0][2]``; ``""`` for the document itself."""
-    return path.removeprefix("$").removeprefix(".")
-
-
-def _json_type(value: Any) -> str:
-    if isinstance(value, bool):
-        return "bool"
-    return {int: "int", float: "float", str: "str", list: "array", dict: "object", type(None): "null"}.get(
-        type(value), type(value).__name__)
-
-
-def _locate(document: Any, path: str, got: str | None) -> tuple[str, Any]:
-    """The field name and value at msgspec's ``path``, or ``("", None)``; a ``[...]`` step (a key
-    msgspec does not name) is the first entry below which the rest of the path holds a ``got``."""
-    steps = [(m.group(1), m.group(2)) for m in _PATH_STEP.finditer(path)]
-
-    def walk(node: Any, k: int, name: str) -> tuple[str, Any] | None:
-        if k == len(steps):
-            return (name, node) if got is None or _json_type(node) == got else None
-        key, index = steps[k]
-        try:
-            if key is not None:
-                return walk(node[key], k + 1, f"{name}.{key}" if name else key)
-            if index is not None:
-                return walk(node[int(index)], k + 1, f"{name}[{index}]")
-            for entry, child in node.items():
-                found = walk(child, k + 1, f"{name}.{entry}")
-                if found:
-                    return found
-        except (KeyError, IndexError, TypeError, AttributeError):
-            pass
-        return None
-
-    return walk(document, 0, "") or ("", None)
-
-
-def _beyond_float_range(text: bytes) -> str:
-    """What the first number beyond float range in ``text`` is, quoted shortened."""
-    for match in _TOKEN.finditer(text):
-        token = match.group(1)
-        if token is not None and math.isinf(float(token)):
-            literal = token.decode()
-            if re.fullmatch(r"-?\d+", literal):
-                return f"the integer {shorten(literal)} ({len(literal.lstrip('-'))} digits) is beyond float range"
-            return f"the number {shorten(literal)} is beyond float range"
-    return "a number is beyond float range"
-
-
-def _depth_beyond(document: Any, limit: int) -> bool:
-    stack = [(document, 1)]
-    while stack:
-        node, depth = stack.pop()
-        if isinstance(node, (dict, list)):
-            if depth > limit:
-                return True
-            stack.extend((child, depth + 1) for child in (node.values() if isinstance(node, dict) else node))
-    return False
 
 
 if __name__ == "__main__":
