@@ -7,6 +7,7 @@ import threading
 import pytest
 from _app import TIMEOUT, fast
 
+from workbench.app.state import spatial_request
 from workbench.app.workbench import Workbench
 from workbench.planner.pipeline import plan
 
@@ -73,11 +74,13 @@ def test_waypoints_add_remove_reset_and_pitch(make_workbench, lift_request):
     assert wps[2] == pytest.approx(tuple((a + b) / 2 for a, b in zip(wps[1], wps[3])))
     assert len(wb.scene._handles) == 5 and wb.panels.waypoint.options == ("1", "2", "3", "4", "5")
     wb.set_waypoint_field("pitch", -2.4)
-    assert wb.state.request.waypoints[2][2] == -2.4 and wb.panels.wp_pitch.value == pytest.approx(-137.5)
+    assert wb.state.request.waypoints[2][3] == -2.4 and wb.panels.wp_pitch.value == pytest.approx(-137.5)
+    wb.set_waypoint_field("y", 0.2)  # sideways: the swing turns the arm to it
+    assert wb.state.request.waypoints[2][1] == 0.2 and wb.panels.wp_y.value == 0.2
     wb.remove_waypoint()
     assert len(wb.state.request.waypoints) == 4
     wb.reset_waypoints()
-    assert wb.state.request.waypoints == lift_request.waypoints
+    assert wb.state.request.waypoints == spatial_request(lift_request).waypoints
     assert wb.wait_idle(TIMEOUT) and wb.fault is None
 
 
@@ -87,10 +90,10 @@ def test_joint_limit_overrides_and_reset(make_workbench, lift_request):
     wb.set_limit("velocity", "boom_joint", 0.2)
     assert wb.state.request.limits == {"velocity": {"boom_joint": 0.2}}
     assert wb.wait_idle(TIMEOUT)
-    assert wb.view.outcome.limits.velocity[0] == 0.2 and wb.view.duration > t0
+    assert wb.view.outcome.limits.velocity[1] == 0.2 and wb.view.duration > t0  # the machine's: swing first
     assert wb.panels.limits["velocity"]["boom_joint"].value == 0.2
     wb.set_option("gravity", "included")  # the effort fields follow the gravity setting
-    assert wb.panels.limits["effort"]["arm_joint"].value == wb.robot.limits.effort[1]
+    assert wb.panels.limits["effort"]["arm_joint"].value == wb.robot.limits.effort[2]
     wb.reset_limits()
     assert wb.state.request.limits == {}
-    assert wb.panels.limits["velocity"]["boom_joint"].value == wb.robot.limits.velocity[0]
+    assert wb.panels.limits["velocity"]["boom_joint"].value == wb.robot.limits.velocity[1]

@@ -8,25 +8,29 @@ from _app import TIMEOUT, fast, plot_data
 from _core import wait_until
 
 from workbench.app.plots import plot_arrays
+from workbench.app.state import spatial_request
 from workbench.app.view import plan_view, task_to_world, world_to_task
 from workbench.planner.pipeline import plan
 from workbench.scenario import load_scenario
 
 
 def test_coordinates_and_plot_arrays(robot):
-    assert world_to_task(task_to_world([[1.5, -0.3, 2.0]])[0]) == (1.5, -0.3)
-    outcome = plan(fast(load_scenario("lift"), jerk=False), robot)
+    assert world_to_task(task_to_world([[1.5, 0.4, -0.3, 2.0]])[0]) == (1.5, 0.4, -0.3)
+    assert world_to_task(task_to_world([[1.5, -0.3, 2.0]])[0]) == (1.5, 0.0, -0.3)  # (x, z, pitch): y = 0
+    outcome = plan(spatial_request(fast(load_scenario("lift"), jerk=False)), robot)
     view = plan_view(outcome, robot)
+    assert view.q.shape[1] == 4 and view.paths[0].shape[1] == 3
     data = plot_arrays("velocity", view, None, cursor_t=2.0, max_points=200)
-    assert len(data) == 14 and all(len(a) == len(data[0]) for a in data)
+    assert len(data) == 18 and all(len(a) == len(data[0]) for a in data)  # t, 4 + 4 joints, 8 limits, cursor
     assert len(data[0]) <= 200
     assert np.all(np.isfinite(np.concatenate(data[:-1])))  # NaN only in the cursor column
     # decimation keeps each joint's peak
-    for j in range(3):
+    for j in range(4):
         assert np.abs(data[1 + j]).max() == pytest.approx(np.abs(view.series["velocity"][:, j]).max())
-    assert data[7][0] == pytest.approx(view.limits["velocity"][0]) and data[8][0] == -data[7][0]
+    assert np.abs(data[1]).max() < 1e-9  # the lift does not swing
+    assert data[9][0] == pytest.approx(view.limits["velocity"][0]) and data[10][0] == -data[9][0]  # ± swing
     longer = plot_arrays("velocity", view, view, max_points=10_000)
-    assert np.array_equal(longer[1], longer[4])
+    assert np.array_equal(longer[1], longer[5]) and np.array_equal(longer[4], longer[8])
 
 
 def test_hydraulic_plot_readout_energies_and_binding_limits(make_workbench, lift_request):
@@ -36,9 +40,12 @@ def test_hydraulic_plot_readout_energies_and_binding_limits(make_workbench, lift
     wb = make_workbench(fast(lift_request, jerk=False, eta=1.0, pump_power_kw=1.25))
     view = wb.view
     data = tuple(np.array(a) for a in wb.plots.hydraulic.data)
-    assert len(data) == 8 and np.all(data[6] == 100.0)  # t, 3 pressures, flow, power, limit, cursor
-    assert data[5].max() == pytest.approx(100.0 * view.outcome.verification.ratios["pump_power"][0], rel=0.02)
-    assert data[1].max() == pytest.approx(100.0 * view.outcome.verification.ratios["pressure"][0], rel=0.02)
+    assert len(data) == 9 and np.all(data[7] == 100.0)  # t, 4 pressures (swing motor first), flow, power, limit, cursor
+    assert data[6].max() == pytest.approx(100.0 * view.outcome.verification.ratios["pump_power"][0], rel=0.02)
+    for a in range(4):
+        assert data[1 + a].max() == pytest.approx(100.0 * view.outcome.verification.ratios["pressure"][a], rel=0.02,
+                                                  abs=1e-9)
+    assert view.actuator_names[0] == "swing_motor" and data[1].max() < 1e-6  # the lift holds the swing still
     wb.seek(1.0)
 
     def cursor_at() -> float | None:

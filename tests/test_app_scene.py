@@ -33,7 +33,7 @@ def test_scene_follows_each_plan_and_selection(make_workbench, lift_request):
         return np.array([vtf.SO3(np.asarray(f.wxyz)).as_matrix() for f in ghost.viser_urdf._joint_frames])
 
     first = ghost_rotations()
-    x, z, _ = wb.state.request.waypoints[0]
+    x, _, z, _ = wb.state.request.waypoints[0]
     for dx, moved in ((0.05, True), (0.0, False), (0.05, True)):
         count = wb.published
         wb.drag_waypoint(0, task_to_world([[x + dx, z, 0.0]])[0], "end")
@@ -59,13 +59,13 @@ def test_cylinders_follow_playback_between_their_pins(make_workbench, lift_reque
     assert np.abs(first[:, 1] - second[:, 1]).max() > 0.01  # the rod ends moved with the arm
     for t, drawn in ((t1, first), (t2, second)):
         q = wb.view.q[wb.view.index_at(t)]
-        pins = robot.hydraulics.pins(q[None])[0]  # (3, 2, 2) of (x, z) in base_link
+        pins = robot.hydraulics.pins(q[None, 1:])[0]  # (3, 2, 2) of (x, z) in base_link (the swing at 0)
         assert drawn[..., [0, 2]] == pytest.approx(pins, abs=1e-6) and np.all(drawn[..., 1] == 0.0)
     # the barrel's colour is the pressure there (grey → orange → red)
     from workbench.app.scene import pressure_color
 
     k = wb.view.index_at(t2)
-    expected = [pressure_color(f) for f in wb.view.pressure_fraction[k]]
+    expected = [pressure_color(f) for f in wb.view.pressure_fraction[k, 1:]]  # the cylinders: after the swing motor
     # The player thread colours each barrel just after placing its rod: poll, the last may lag the pins.
     assert wait_until(lambda: [tuple(int(c) for c in h.barrel.color) for h in wb.scene.cylinders] == expected, TIMEOUT)
     assert pressure_color(0.0) == (150, 150, 150) and pressure_color(1.0) == (220, 20, 30)

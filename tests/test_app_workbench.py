@@ -36,7 +36,8 @@ def test_first_plan_is_on_screen_at_start(make_workbench, lift_request):
     data = plot_data(wb)
     assert set(data) == {"velocity", "acceleration", "jerk", "effort"}
     shown = math.ceil(len(wb.view.t) / math.ceil(len(wb.view.t) / MAX_POINTS))  # every sample, or each bin's peak
-    assert all(len(d) == 14 and len(d[0]) == shown for d in data.values())
+    assert all(len(d) == 18 and len(d[0]) == shown for d in data.values())  # t, 4 + 4 joints, 8 limits, cursor
+    assert wb.view.q.shape[1] == 4 and wb.state.request.spatial  # the lift planned on the machine, swing at 0
     assert not wb.panels.busy.visible
     assert wb.panels.status.content.startswith("Ready")
     assert wb.panels.time.max == pytest.approx(round(wb.view.duration, 2))
@@ -79,7 +80,7 @@ def test_unreachable_waypoint_keeps_last_good_plan_and_marks_the_handle(make_wor
     assert tuple(handle.dot.color) == FAULT_COLOR and handle.label.text.startswith("⚠")
     assert tuple(wb.scene._handles[1].dot.color) != FAULT_COLOR
     # The state holds what the user asked for; moving it back clears the fault.
-    assert wb.state.request.waypoints[0][:2] == (3.5, 0.0)
+    assert wb.state.request.waypoints[0][:3] == (3.5, 0.0, 0.0)
     count = wb.published
     x, z, _ = lift_request.waypoints[0]
     wb.drag_waypoint(0, task_to_world([[x, z, 0.0]])[0], "end")
@@ -113,7 +114,7 @@ def test_preview_while_dragging_then_full_grid_on_release(make_workbench, lift_r
     wb.drag_waypoint(1, task_to_world([[x + 0.05, z, 0]])[0], "end")
     assert wb.wait_idle(TIMEOUT)
     assert not wb.view.preview and wb.view.outcome.request.grid == 400
-    assert wb.view.outcome.request.waypoints[1][:2] == pytest.approx((x + 0.05, z))
+    assert wb.view.outcome.request.waypoints[1][:3] == pytest.approx((x + 0.05, 0.0, z))
 
 
 def test_reference_pins_the_plan_for_plots_and_deltas(make_workbench, lift_request):
@@ -129,9 +130,9 @@ def test_reference_pins_the_plan_for_plots_and_deltas(make_workbench, lift_reque
     assert dt == pytest.approx(wb.view.duration - ref.duration, abs=0.006)
     data = plot_data(wb)["velocity"]
     stride = round((data[0][1] - data[0][0]) * ref.rate_hz)  # samples per plotted point
-    ghost = peak_decimate(ref.series["velocity"], stride)[:, 0]
-    assert np.allclose(data[4][: len(ghost)], ghost)  # ghost traces of the reference
-    assert wb.plots.handles["velocity"].series[4]["show"] is True
+    ghost = peak_decimate(ref.series["velocity"], stride)[:, 1]
+    assert np.allclose(data[6][: len(ghost)], ghost)  # ghost traces of the reference (the boom's: after the swing)
+    assert wb.plots.handles["velocity"].series[6]["show"] is True
     wb.clear_reference()
     assert wb.reference is None and "vs reference" not in wb.panels.readout.content
 
@@ -145,7 +146,7 @@ def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_requ
         wb.toggle_play()
     before = wb.plots.updates
     assert wait_until(lambda: wb.plots.updates - before >= 2, TIMEOUT)  # the cursor moves
-    x, z, _ = wb.state.request.waypoints[1]
+    x, _, z, _ = wb.state.request.waypoints[1]
     wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "start")
     assert wb.wait_idle(TIMEOUT)
     before = wb.plots.updates

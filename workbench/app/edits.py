@@ -36,6 +36,7 @@ from workbench.app.state import (
     scenario_from_json,
     set_limit,
     set_pitch,
+    spatial_request,
 )
 from workbench.app.view import world_to_task
 from workbench.request import PlanRequest, RequestError
@@ -77,9 +78,10 @@ class Edits:
         self._commit(lambda r: r.updated(**{name: value}), change, client)
 
     def drag_waypoint(self, k: int, position, phase: str, client: viser.ClientHandle | None = None) -> None:
-        """Waypoint ``k``'s gizmo at ``position`` (3,): coarse plans while dragging, the full plan on release."""
-        x, z = world_to_task(position)
-        change = Change("waypoint", k, f"moving waypoint {k + 1} to x={x:.3f} m, z={z:.3f} m")
+        """Waypoint ``k``'s gizmo at ``position`` (3,) (base frame, m): coarse plans while dragging, the full
+        plan on release."""
+        x, y, z = world_to_task(position)
+        change = Change("waypoint", k, f"moving waypoint {k + 1} to x={x:.3f} m, y={y:.3f} m, z={z:.3f} m")
         with self.state.lock:
             self.drag.event(k, phase)
             if phase != "end":  # analyses of the plan being dragged away are stale: free the core for previews
@@ -87,9 +89,9 @@ class Edits:
             if phase == "start":
                 self.select_waypoint(k, client)
             elif phase == "end":
-                self._commit(lambda r: move_waypoint(r, k, x, z), change, client, force=True)
+                self._commit(lambda r: move_waypoint(r, k, x, y, z), change, client, force=True)
             else:
-                self._commit(lambda r: move_waypoint(r, k, x, z), change, client, preview=True)
+                self._commit(lambda r: move_waypoint(r, k, x, y, z), change, client, preview=True)
 
     def choose_eta(self, eta: float, client: viser.ClientHandle | None = None) -> None:
         """A point of the trade-off front was chosen: plan with its η₁."""
@@ -101,14 +103,16 @@ class Edits:
             self._sync()
 
     def set_waypoint_field(self, field: str, value: float, client: viser.ClientHandle | None = None) -> None:
-        """Set ``x`` or ``z`` (m) or ``pitch`` (rad) of the selected waypoint."""
+        """Set ``x``, ``y`` or ``z`` (m, base frame) or ``pitch`` (rad) of the selected waypoint."""
         with self.state.lock:
             k = self.state.selected
-            x, z, _ = self.state.request.waypoints[k]
+            x, y, z, _ = self.state.request.waypoints[k]
             if field == "x":
-                edit = lambda r: move_waypoint(r, k, value, z)
+                edit = lambda r: move_waypoint(r, k, value, y, z)
+            elif field == "y":
+                edit = lambda r: move_waypoint(r, k, x, value, z)
             elif field == "z":
-                edit = lambda r: move_waypoint(r, k, x, value)
+                edit = lambda r: move_waypoint(r, k, x, y, value)
             elif field == "pitch":
                 edit = lambda r: set_pitch(r, k, value)
             else:
@@ -170,7 +174,8 @@ class Edits:
             self._submit(False, Change("backend", None, f"back end {backend}"), client)
 
     def load_scenario(self, request: PlanRequest, client: viser.ClientHandle | None = None) -> None:
-        """Replace the scenario (and what "reset" returns to)."""
+        """Replace the scenario (and what "reset" returns to); ``(x, z, pitch)`` waypoints get y = 0."""
+        request = spatial_request(request)
         with self.state.lock:
             self.state.scenario = request
             self._commit(

@@ -72,6 +72,7 @@ class Panels:
     backend: viser.GuiDropdownHandle
     waypoint: viser.GuiDropdownHandle
     wp_x: viser.GuiNumberHandle
+    wp_y: viser.GuiNumberHandle
     wp_z: viser.GuiNumberHandle
     wp_pitch: viser.GuiSliderHandle
     limits: dict[str, dict[str, viser.GuiNumberHandle]]
@@ -115,8 +116,9 @@ class Panels:
         if tuple(self.waypoint.options) != options:
             self.waypoint.options = options
         show(self.waypoint, str(selected + 1), force)
-        x, z, pitch = request.waypoints[selected]
+        x, y, z, pitch = request.waypoints[selected]
         show(self.wp_x, round(float(x), 4), force)
+        show(self.wp_y, round(float(y), 4), force)
         show(self.wp_z, round(float(z), 4), force)
         show(self.wp_pitch, round(math.degrees(pitch), 1), force)
         for kind, per_joint in self.limits.items():
@@ -140,7 +142,7 @@ class Panels:
         """Every input widget of the control panel by name (``limits.velocity.boom_joint``, ...)."""
         named: dict[str, viser.GuiInputHandle] = {
             name: getattr(self, name)
-            for name in ("payload", "eta", "gravity", "jerk", "grid", "backend", "waypoint", "wp_x", "wp_z",
+            for name in ("payload", "eta", "gravity", "jerk", "grid", "backend", "waypoint", "wp_x", "wp_y", "wp_z",
                          "wp_pitch", "time", "speed", "loop")
         }
         for kind, per_joint in self.limits.items():
@@ -260,9 +262,10 @@ def build_panels(
             initial_value="1",
             hint="Or click a waypoint's dot in the scene",
         )
-        x0, z0, p0 = request.waypoints[0]
-        wp_x = gui.add_number("x (m)", round(x0, 4), step=0.01)
-        wp_z = gui.add_number("z (m)", round(z0, 4), step=0.01)
+        x0, y0, z0, p0 = request.waypoints[0]
+        wp_x = gui.add_number("x (m)", round(x0, 4), step=0.01, hint="Forward, in the base frame")
+        wp_y = gui.add_number("y (m)", round(y0, 4), step=0.01, hint="To the left: the swing turns the arm to it")
+        wp_z = gui.add_number("z (m)", round(z0, 4), step=0.01, hint="Up")
         wp_pitch = gui.add_slider("Bucket pitch (°)", -270.0, 90.0, 0.5, round(math.degrees(p0), 1))
         add_wp = gui.add_button("Add waypoint after", icon=viser.Icon.PLUS)
         remove_wp = gui.add_button("Remove waypoint", icon=viser.Icon.TRASH)
@@ -336,6 +339,7 @@ def build_panels(
         work_mode.on_update(_user(chose_mode))
     waypoint.on_update(_user(lambda v, cl: c.select_waypoint(int(v) - 1, cl)))
     wp_x.on_update(_user(lambda v, cl: c.set_waypoint_field("x", float(v), cl)))
+    wp_y.on_update(_user(lambda v, cl: c.set_waypoint_field("y", float(v), cl)))
     wp_z.on_update(_user(lambda v, cl: c.set_waypoint_field("z", float(v), cl)))
     wp_pitch.on_update(_user(lambda v, cl: c.set_waypoint_field("pitch", math.radians(float(v)), cl)))
     def set_limit(kind: str, joint: str) -> Callable[[Any, viser.ClientHandle], None]:
@@ -378,6 +382,7 @@ def build_panels(
         backend=backend_choice,
         waypoint=waypoint,
         wp_x=wp_x,
+        wp_y=wp_y,
         wp_z=wp_z,
         wp_pitch=wp_pitch,
         limits=limit_handles,

@@ -1,9 +1,10 @@
 """Four uPlot plots (velocity, acceleration, jerk, torque vs time) with ± limits, reference and cursor,
-and a fifth of the hydraulics (cylinder pressures, pump flow and power as % of their limits).
+and a fifth of the hydraulics (swing motor and cylinder pressures, pump flow and power as % of their limits).
 
 :func:`plot_arrays` is pure numpy; :class:`Plots` owns the viser handles. Each plot's
-data columns are, in order: time, the three joints of the current plan, the three
-of the reference plan (NaN without one), ``+limit, −limit`` per joint, and the time
+data columns are, in order: time, the four joints of the current plan (the swing, then
+the arm's boom, arm and bucket), the four of the reference plan (NaN without one),
+``+limit, −limit`` per joint, and the time
 cursor (NaN except two neighbouring samples that span the plot: a vertical line).
 The current and reference plans share one clock (both start at rest at t = 0);
 the shorter one rests at its end pose past its end. Auto-ranged series hold no NaN
@@ -22,8 +23,9 @@ import viser.uplot
 
 from workbench.app.view import PLOT_KINDS, PlanView
 
-JOINT_LABELS = ("boom", "arm", "bucket")
-JOINT_COLORS = ("#e8590c", "#1c7ed6", "#2f9e44")
+JOINT_LABELS = ("swing", "boom", "arm", "bucket")
+JOINT_COLORS = ("#c2255c", "#e8590c", "#1c7ed6", "#2f9e44")
+"""Per joint of the machine, in its order (the swing first)."""
 CURSOR_COLOR = "#868e96"
 TITLES = {
     "velocity": "Joint velocity (rad/s)",
@@ -123,20 +125,21 @@ def series_config(
 
 HYDRAULIC_TITLE = "Hydraulics (% of limit: relief, pump max flow, available power)"
 HYDRAULIC_COLORS = ("#7048e8", "#f08c00")
-"""Pump flow and pump power (the cylinders' pressures use the joint colours)."""
+"""Pump flow and pump power (the swing motor's and the cylinders' pressures use their joints' colours)."""
 LIMIT_COLOR = "#fa5252"
 
 
 def hydraulic_arrays(
     current: PlanView, cursor_t: float | None = None, max_points: int = MAX_POINTS
 ) -> tuple[npt.NDArray[np.float64], ...]:
-    """The hydraulic plot's data: time, the three cylinder pressures (% of relief), pump flow
-    (% of the pump's largest), pump power (% of the available power), the 100 % limit and the
-    cursor (as in :func:`plot_arrays`). Without hydraulic data every series is 0."""
+    """The hydraulic plot's data: time, each actuator's pressure (% of its relief: the swing motor,
+    then the boom, arm and bucket cylinders), pump flow (% of the pump's largest), pump power (% of
+    the available power), the 100 % limit and the cursor (as in :func:`plot_arrays`). Without
+    hydraulic data every series is 0."""
     pct = current.hydraulic_percent
     k = len(current.t)
     if pct is None:
-        values = np.zeros((k, 5))
+        values = np.zeros((k, current.q.shape[1] + 2))
     else:
         values = np.concatenate([pct["pressure"], pct["pump_flow"], pct["pump_power"]], axis=1)
     stride = max(1, math.ceil(k / max_points))
@@ -203,7 +206,8 @@ class Plots:
         with self._lock:
             # Not in ``handles`` (the joint plots, one column layout): pressures, pump flow and power.
             gui.add_html(
-                '<div style="font-size:0.8em;padding:0 0.6em">solid ■ colours: cylinder pressure (% of relief)'
+                '<div style="font-size:0.8em;padding:0 0.6em">solid ■ colours: swing motor and cylinder'
+                ' pressure (% of relief)'
                 f' &nbsp; · &nbsp; <span style="color:{HYDRAULIC_COLORS[0]}">■</span> pump flow (% of max)'
                 f' &nbsp; · &nbsp; <span style="color:{HYDRAULIC_COLORS[1]}">■</span> pump power (% of available)'
                 f' &nbsp; · &nbsp; <span style="color:{LIMIT_COLOR}">dotted</span>: limit 100 %</div>'

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 from workbench.app.state import Change
 from workbench.app.view import PlanView, binding_shares, binding_text
+from workbench.planner.cycle import CycleMetrics
 from workbench.planner.pipeline import PlanOutcome
 
 ENERGY_NAMES = {"effort": "dynamic effort ∫Σ((τ−g)/τ̄)² dt", "torque": "torque² ∫Σ(τ/τ̄)² dt"}
@@ -67,6 +68,25 @@ def locate_fault(outcome: PlanOutcome, change: Change | None = None) -> Fault:
     return Fault(outcome.status.value, outcome.message, frozenset(marks), change)
 
 
+def actuator_label(name: str) -> str:
+    """``boom_cylinder`` → ``boom``, ``swing_motor`` → ``swing motor`` (the readout's short names)."""
+    return name.removesuffix("_cylinder").replace("_", " ")
+
+
+def cycle_line(cycle: CycleMetrics, measure: str) -> str:
+    """A loading cycle's figures: cycle time (each leg's), payload a cycle, tonnes per hour, energy per tonne."""
+    legs = " + ".join(f"{t:.2f}" for t in cycle.leg_times_s)
+    unit = "kJ" if measure == "hydraulic" else "s"
+    parts = [f"**Cycle: {cycle.cycle_time_s:.2f} s** (loaded + dump + return {legs} s)",
+             f"{cycle.payload_kg:g} kg a cycle", f"**{cycle.tonnes_per_hour:.2f} t/h**"]
+    if cycle.energy_per_tonne is not None:
+        per_tonne = cycle.energy_per_tonne / 1e3 if measure == "hydraulic" else cycle.energy_per_tonne
+        parts.append(f"energy {per_tonne:.3g} {unit}/t")
+    if cycle.pump_energy_kj_per_tonne is not None:
+        parts.append(f"pump {cycle.pump_energy_kj_per_tonne:.0f} kJ/t")
+    return " · ".join(parts)
+
+
 def _pct(ratio: float) -> str:
     return f"{100 * ratio:.0f} %"
 
@@ -81,6 +101,8 @@ def readout_markdown(view: PlanView, joint_labels: tuple[str, ...], reference: P
         f"**Duration: {view.duration:.2f} s** · Energy: {view.energy:.3f} s "
         f"(optimised: {ENERGY_NAMES.get(measure, measure)})"
     ]
+    if out.cycle is not None:
+        lines.append(cycle_line(out.cycle, measure))
     if out.energies:
         lines.append(energies_line(out.energies))
     if view.ratios is not None:
@@ -106,9 +128,10 @@ def readout_markdown(view: PlanView, joint_labels: tuple[str, ...], reference: P
         lines.append(f"| {name} | {cells} |")
     if "pressure" in ver.ratios:
         pressure = " / ".join(_pct(r) for r in ver.ratios["pressure"])
+        names = " / ".join(actuator_label(n) for n in view.actuator_names) or "per actuator"
         lines.append("")
         lines.append(
-            f"Hydraulic peaks: pressure {pressure} of relief (boom / arm / bucket) · "
+            f"Hydraulic peaks: pressure {pressure} of relief ({names}) · "
             f"pump flow {_pct(ver.ratios['pump_flow'][0])} · pump power {_pct(ver.ratios['pump_power'][0])}"
         )
     lines.append("")

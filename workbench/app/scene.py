@@ -3,8 +3,9 @@ and the work site's obstacles (the dig area, the truck, keep-out boxes of the re
 
 Only viser handles live here. The arm is drawn by :class:`viser.extras.ViserUrdf`
 from its own ``yourdfpy`` objects (``update_cfg`` mutates them; the planner has its
-own model from :func:`workbench.robot.load_robot`). Waypoint ``[x, z, pitch]`` is
-the gizmo at ``(x, 0, z)``, which moves in the base frame's x–z plane only.
+own model from :func:`workbench.robot.load_robot`). Waypoint ``[x, y, z, pitch]`` is
+the gizmo at ``(x, y, z)``, which moves in 3D (its three arrows and three planes: the
+horizontal plane and height); its pitch stick lies in the arm's plane swung to the waypoint.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import viser.transforms as vtf
 import yourdfpy
 from viser.extras import ViserUrdf
 
-from workbench.app.view import PlanView, pitch_segment, task_to_world
+from workbench.app.view import PlanView, pitch_segment, swing_of, task_to_world
 from workbench.worksite import Scene
 
 ARM_LINKS = ("boom", "arm", "bucket")
@@ -28,6 +29,10 @@ WAYPOINT_COLOR = (250, 190, 20)
 SELECTED_COLOR = (255, 255, 255)
 FAULT_COLOR = (230, 30, 40)
 PATH_COLOR = (20, 110, 230)
+LEG_COLORS = ((20, 110, 230), (240, 140, 0), (30, 160, 90))
+"""A loading cycle's curve per leg: loaded (blue, the single motion's colour), dump (orange), return (green)."""
+FAULT_PATH_COLOR = (230, 30, 40)
+"""The segment of the path a refused plan names (the last good plan's curve stays as it was)."""
 TIP_COLOR = (220, 20, 60)
 GHOST_START = (0.30, 0.55, 1.00, 0.22)
 GHOST_END = (1.00, 0.45, 0.15, 0.22)
@@ -39,6 +44,8 @@ BARREL_SHARE = 0.8
 OBSTACLE_LOOK = {"truck": ((235, 235, 240), 1.0), "keep-out": ((230, 30, 40), 0.35)}
 """Colour and opacity of each group of the scene's boxes (the ground is the grid, the dig area a dark box)."""
 DIG_AREA_LOOK = ((90, 65, 40), 0.55)
+CAMERA_POSITION = (4.6, -3.6, 3.0)
+CAMERA_LOOK_AT = (0.6, 0.5, 0.4)
 
 DragCallback = Callable[[int, npt.NDArray[np.float64], str, "viser.ClientHandle | None"], Awaitable[None] | None]
 SelectCallback = Callable[[int, "viser.ClientHandle | None"], None]
@@ -107,9 +114,19 @@ def pressure_color(fraction: float) -> tuple[int, int, int]:
 
 
 def _z_to(direction: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """wxyz of the turn about y that takes +z to ``direction`` (3,) (a unit vector with y = 0)."""
-    half = 0.5 * np.arctan2(direction[0], direction[2])
-    return np.array([np.cos(half), 0.0, np.sin(half), 0.0])
+    """wxyz of the shortest turn that takes +z to ``direction`` (3,) (a unit vector).
+
+    About the horizontal axis z × direction (a cylinder is round: its turn about its own axis is free).
+    With direction in the x–z plane it is the turn about y.
+    """
+    d = np.asarray(direction, float)
+    axis = np.array([-d[1], d[0], 0.0])  # z × d
+    sin = float(np.linalg.norm(axis))
+    angle = float(np.arctan2(sin, d[2]))
+    if sin < 1e-12:
+        return np.array([1.0, 0.0, 0.0, 0.0]) if d[2] > 0 else np.array([0.0, 1.0, 0.0, 0.0])
+    half = 0.5 * angle
+    return np.concatenate([[np.cos(half)], np.sin(half) * axis / sin])
 
 
 class _CylinderHandle:
@@ -169,7 +186,7 @@ class _WaypointHandle:
             name,
             scale=0.32,
             line_width=3.0,
-            active_axes=(True, False, True),
+            active_axes=(True, True, True),
             disable_rotations=True,
             depth_test=False,
             position=position,
@@ -178,12 +195,12 @@ class _WaypointHandle:
         self.label = server.scene.add_label(f"{name}/label", str(k + 1), position=(0.06, 0.0, 0.06))
         self.stick = server.scene.add_line_segments(
             f"{name}/pitch",
-            pitch_segment(pitch, bucket_length)[None],
+            pitch_segment(pitch, bucket_length, swing_of(position[0], position[1]))[None],
             colors=WAYPOINT_COLOR,
             thickness=0.012,
         )
         self._bucket_length = bucket_length
-        self._look = (pitch, WAYPOINT_COLOR, str(k + 1))  # as last shown: (pitch, color, label)
+        self._look = (pitch, swing_of(position[0], position[1]), WAYPOINT_COLOR, str(k + 1))  # as last shown
 
         async def dragged(event: viser.TransformControlsEvent) -> None:
             result = on_drag(k, np.asarray(event.target.position, float), event.phase, event.client)
@@ -197,16 +214,19 @@ class _WaypointHandle:
         self.dot.on_click(clicked)
 
     def show(
-        self, position: npt.NDArray[np.float64] | None, pitch: float, color: tuple[int, int, int], label: str
+        self, position: npt.NDArray[np.float64] | None, pitch: float, swing: float, color: tuple[int, int, int],
+        label: str,
     ) -> None:
+        """``swing``: the azimuth (rad) of the waypoint's plan position, the plane its pitch stick is in."""
         if position is not None:
             self.gizmo.position = position
-        if (pitch, color, label) == self._look:  # every edit and result syncs all handles: most are as they were
+        look = (pitch, swing, color, label)
+        if look == self._look:  # every edit and result syncs all handles: most are as they were
             return
-        self._look = (pitch, color, label)
+        self._look = look
         self.dot.color = color
         self.label.text = label
-        self.stick.points = pitch_segment(pitch, self._bucket_length)[None].astype(np.float32)
+        self.stick.points = pitch_segment(pitch, self._bucket_length, swing)[None].astype(np.float32)
         self.stick.colors = np.broadcast_to(np.asarray(color, np.uint8), (1, 2, 3)).copy()
 
     def remove(self) -> None:
@@ -269,12 +289,15 @@ class SceneView:
         ]
         self._cylinder_look: tuple | None = None  # (pins, pressure fractions) as last drawn
         self.path: viser.LineSegmentsHandle | None = None
+        self.fault_path: viser.LineSegmentsHandle | None = None  # the refused segment, while there is one
         self._handles: list[_WaypointHandle] = []
         self._generation = 0
         self._scene: Scene | None = None  # the work site as drawn
         self.obstacles: list = []  # its box handles
-        server.initial_camera.position = (0.8, -4.4, 1.0)
-        server.initial_camera.look_at = (0.8, 0.0, 0.55)
+        # From the front right and above: the arm's plane, the horizontal plane (the swing) and a
+        # truck on the machine's left are all in view, and the gizmo's y arrow is not end-on.
+        server.initial_camera.position = CAMERA_POSITION
+        server.initial_camera.look_at = CAMERA_LOOK_AT
         server.initial_camera.up = (0.0, 0.0, 1.0)
 
     # -- waypoints --------------------------------------------------------------------------
@@ -282,9 +305,11 @@ class SceneView:
     def set_waypoints(
         self, waypoints: npt.NDArray[np.float64], selected: int, faulty: frozenset[int], dragging: int | None = None
     ) -> None:
-        """Show the waypoints (W, 3) ``(x, z, pitch)``; the one being dragged keeps its gizmo where the hand is."""
+        """Show the waypoints (W, 4) ``(x, y, z, pitch)`` (or (W, 3) ``(x, z, pitch)``); the one being
+        dragged keeps its gizmo where the hand is."""
         waypoints = np.asarray(waypoints, float)
         positions = task_to_world(waypoints)
+        pitches = waypoints[:, -1]
         with self._lock, self.server.atomic():
             if len(self._handles) != len(waypoints):
                 for handle in self._handles:
@@ -296,7 +321,7 @@ class SceneView:
                         f"/waypoints/g{self._generation}_{k}",
                         k,
                         positions[k],
-                        waypoints[k, 2],
+                        pitches[k],
                         self._bucket_length,
                         self._on_drag,
                         self._on_select,
@@ -306,7 +331,8 @@ class SceneView:
             for k, handle in enumerate(self._handles):
                 color = FAULT_COLOR if k in faulty else SELECTED_COLOR if k == selected else WAYPOINT_COLOR
                 label = f"⚠ {k + 1}" if k in faulty else str(k + 1)
-                handle.show(None if k == dragging else positions[k], waypoints[k, 2], color, label)
+                swing = swing_of(positions[k, 0], positions[k, 1])
+                handle.show(None if k == dragging else positions[k], pitches[k], swing, color, label)
 
     def waypoint_positions(self) -> npt.NDArray[np.float64]:
         """(W, 3) gizmo positions as the server knows them."""
@@ -346,18 +372,42 @@ class SceneView:
                         cast_shadow=False))
 
     def show_plan(self, view: PlanView) -> None:
-        """Path polyline and start/end ghosts of a new plan (and the work site of its request)."""
+        """Path polyline (a cycle's legs in their colours) and start/end ghosts of a new plan (and the work
+        site of its request)."""
         self.show_obstacles(view.outcome.request.scene)
-        segments = np.stack([view.path[:-1], view.path[1:]], axis=1)
+        segments = np.concatenate([np.stack([p[:-1], p[1:]], axis=1) for p in view.paths])
+        colors = np.concatenate([
+            np.broadcast_to(np.asarray(LEG_COLORS[i % len(LEG_COLORS)] if len(view.paths) > 1 else PATH_COLOR,
+                                       np.uint8), (len(p) - 1, 2, 3))
+            for i, p in enumerate(view.paths)
+        ])
         with self._lock, self.server.atomic():
-            if self.path is None:
+            if self.path is None or len(self.path.points) != len(segments):
+                if self.path is not None:
+                    self.path.remove()
                 self.path = self.server.scene.add_line_segments(
-                    "/planned_path", segments, colors=PATH_COLOR, thickness=0.018
+                    "/planned_path", segments, colors=colors, thickness=0.018
                 )
             else:
                 self.path.points = segments.astype(np.float32)
+                self.path.colors = colors.copy()
             self.ghost_start.update_cfg(view.start_q)
             self.ghost_end.update_cfg(view.end_q)
+
+    def show_fault(self, points: npt.NDArray[np.float64] | None) -> None:
+        """Mark the refused segment of the path, a polyline (M, 3) in the base frame, in red; None removes it."""
+        with self._lock, self.server.atomic():
+            if points is None or len(points) < 2:
+                if self.fault_path is not None:
+                    self.fault_path.remove()
+                    self.fault_path = None
+                return
+            segments = np.stack([points[:-1], points[1:]], axis=1)
+            if self.fault_path is not None:
+                self.fault_path.remove()
+            self.fault_path = self.server.scene.add_line_segments(
+                "/fault_segment", segments, colors=FAULT_PATH_COLOR, thickness=0.035
+            )
 
     def set_frame(
         self,
@@ -366,8 +416,8 @@ class SceneView:
         pins: npt.NDArray[np.float64] | None = None,
         pressure: npt.NDArray[np.float64] | None = None,
     ) -> None:
-        """Pose the excavator at joint angles q (n,) and the marker at the tip (3,); the cylinders
-        between their ``pins`` (3, 2, 3) (base, rod end), barrels coloured by ``pressure`` (3,) / relief."""
+        """Pose the excavator at joint angles q (n,) (the swing too) and the marker at the tip (3,); the
+        cylinders between their ``pins`` (C, 2, 3) (base, rod end), barrels coloured by ``pressure`` (C,) / relief."""
         with self.server.atomic():
             self.robot.update_cfg(q)
             self.tip.position = tip

@@ -46,33 +46,55 @@ class Change:
 # Pure edits
 
 
-def _replace_waypoint(request: PlanRequest, k: int, waypoint: tuple[float, float, float]) -> PlanRequest:
+def spatial_request(request: PlanRequest) -> PlanRequest:
+    """``request`` with ``(x, y, z, pitch)`` waypoints: ``(x, z, pitch)`` ones get y = 0 (the swing at 0).
+
+    The workbench plans every request on the four-joint machine (one code path); a planar
+    scenario planned so gives the planar plan (the swing stays at 0).
+    """
+    wps = request.waypoints
+    if request.spatial or not isinstance(wps, tuple):
+        return request
+    if not all(isinstance(w, tuple) and len(w) == 3 for w in wps):
+        return request  # left for validate() to name
+    return request.updated(waypoints=tuple((w[0], 0.0, w[1], w[2]) for w in wps))
+
+
+def _replace_waypoint(request: PlanRequest, k: int, waypoint: tuple[float, float, float, float]) -> PlanRequest:
     _waypoint(request, k)
     wps = list(request.waypoints)
-    x, z, pitch = waypoint
-    wps[k] = (float(x), float(z), float(pitch))
+    x, y, z, pitch = waypoint
+    wps[k] = (float(x), float(y), float(z), float(pitch))
     return request.updated(waypoints=tuple(wps))
 
 
-def _waypoint(request: PlanRequest, k: int) -> tuple[float, ...]:
+def _waypoint(request: PlanRequest, k: int) -> tuple[float, float, float, float]:
+    """Waypoint ``k`` as ``(x, y, z, pitch)`` (of a request of :func:`spatial_request`)."""
     if not 0 <= k < len(request.waypoints):
         raise EditError(f"waypoint {k + 1}: there are only {len(request.waypoints)} waypoints")
-    return request.waypoints[k]
+    wp = request.waypoints[k]
+    if len(wp) == 3:
+        return float(wp[0]), 0.0, float(wp[1]), float(wp[2])
+    x, y, z, pitch = wp
+    return float(x), float(y), float(z), float(pitch)
 
 
-def move_waypoint(request: PlanRequest, k: int, x: float, z: float) -> PlanRequest:
-    """Waypoint ``k`` moved to ``(x, z)`` (m), its pitch kept."""
-    return _replace_waypoint(request, k, (x, z, _waypoint(request, k)[2]))
+def move_waypoint(request: PlanRequest, k: int, x: float, y: float, z: float) -> PlanRequest:
+    """Waypoint ``k`` moved to ``(x, y, z)`` (m, base_link), its pitch kept."""
+    return _replace_waypoint(request, k, (x, y, z, _waypoint(request, k)[3]))
 
 
 def set_pitch(request: PlanRequest, k: int, pitch: float) -> PlanRequest:
     """Waypoint ``k`` with bucket pitch ``pitch`` (rad)."""
-    x, z, _ = _waypoint(request, k)
-    return _replace_waypoint(request, k, (x, z, pitch))
+    x, y, z, _ = _waypoint(request, k)
+    return _replace_waypoint(request, k, (x, y, z, pitch))
 
 
 def insert_waypoint(request: PlanRequest, k: int) -> tuple[PlanRequest, int]:
     """A new waypoint halfway between ``k`` and ``k + 1`` (or ``k − 1`` and ``k`` for the last).
+
+    Halfway in every coordinate (``(x, y, z, pitch)``: the chord's midpoint). A loading cycle's
+    dump waypoint stays the same waypoint (its index moves up if the new one is before it).
 
     Returns:
         The request and the index of the new waypoint.
@@ -80,10 +102,12 @@ def insert_waypoint(request: PlanRequest, k: int) -> tuple[PlanRequest, int]:
     wps = list(request.waypoints)
     k = min(max(k, 0), len(wps) - 1)
     a = k if k < len(wps) - 1 else k - 1
-    (x0, z0, p0), (x1, z1, p1) = wps[a], wps[a + 1]
-    mid = ((x0 + x1) / 2, (z0 + z1) / 2, (p0 + p1) / 2)
+    mid = tuple((u + v) / 2 for u, v in zip(wps[a], wps[a + 1]))
     wps.insert(a + 1, mid)
-    return request.updated(waypoints=tuple(wps)), a + 1
+    dump = request.dump_waypoint
+    if dump is not None and a + 1 <= dump:
+        dump += 1
+    return request.updated(waypoints=tuple(wps), dump_waypoint=dump), a + 1
 
 
 def remove_waypoint(request: PlanRequest, k: int) -> PlanRequest:
@@ -93,8 +117,14 @@ def remove_waypoint(request: PlanRequest, k: int) -> PlanRequest:
         raise EditError(f"cannot remove waypoint {k + 1}: a path needs at least {MIN_WAYPOINTS} waypoints")
     if not 0 <= k < len(wps):
         raise EditError(f"waypoint {k + 1}: there are only {len(wps)} waypoints")
+    dump = request.dump_waypoint
+    if dump is not None:  # a loading cycle keeps its dump waypoint, a leg before it and the dump and return after
+        if k == dump or (k < dump and dump == 1) or (k > dump and len(wps) - 1 - dump < 3):
+            raise EditError(f"cannot remove waypoint {k + 1}: the loading cycle needs its dump (waypoint "
+                            f"{dump + 1}), a waypoint before it and two after it")
+        dump = dump - 1 if k < dump else dump
     del wps[k]
-    return request.updated(waypoints=tuple(wps))
+    return request.updated(waypoints=tuple(wps), dump_waypoint=dump)
 
 
 def set_limit(
@@ -176,6 +206,7 @@ class AppState:
 
     def __init__(self, request: PlanRequest, backend: str = DEFAULT_BACKEND, coarse_grid: int = COARSE_GRID):
         self.lock = threading.RLock()
+        request = spatial_request(request)
         self.scenario = request
         self.request = request
         self.backend = backend

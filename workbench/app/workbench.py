@@ -38,10 +38,10 @@ from workbench.app.state import (
     AppState,
     effective_limits,
 )
-from workbench.app.view import PlanView, bucket_length, plan_view
+from workbench.app.view import PlanView, bucket_length, cylinder_pressure, fault_segment, plan_view
 from workbench.request import PlanRequest
 from workbench.planner.pipeline import BACKENDS, DEFAULT_BACKEND, PlanOutcome, WarmPlanner
-from workbench.robot import DEFAULT_URDF, RobotModel, load_robot
+from workbench.robot import DEFAULT_URDF, RobotModel, load_robot, machine_of
 from workbench import tradeoff
 from workbench.tradeoff import Front, PayloadFronts
 
@@ -57,7 +57,9 @@ class Workbench(Edits):
     Args:
         server: the viser server to draw on.
         request: the scenario to start with (planned by :meth:`start`).
-        robot: the planner's robot model (default: :func:`load_robot` of ``urdf_path``).
+        robot: the robot model (default: :func:`load_robot` of ``urdf_path``); the workbench plans on its
+            four-joint machine (:func:`~workbench.robot.machine_of`: the swing, then the arm), and a
+            scenario's ``(x, z, pitch)`` waypoints become ``(x, 0, z, pitch)`` (one code path for all).
         urdf_path: the URDF drawn in the scene (its own yourdfpy instances).
         backend: planner back end name (``plan(..., backend=...)``), a setting of the state;
             None: the planner's default (``pipeline.DEFAULT_BACKEND``).
@@ -87,11 +89,12 @@ class Workbench(Edits):
         front_payloads: Callable[[float], tuple[float, ...]] | None = None,
     ):
         self.server = server
-        self.robot = robot if robot is not None else load_robot(urdf_path)
+        self.robot = machine_of(robot if robot is not None else load_robot(urdf_path))  # swing, boom, arm, bucket
         self.joint_labels = tuple(n.removesuffix("_joint") for n in self.robot.joint_names)
         backend = backend or DEFAULT_BACKEND
         self.backends = BACKENDS if backend in BACKENDS else (backend, *BACKENDS)
         self.state = AppState(request, backend, coarse_grid)
+        request = self.state.request  # (x, y, z, pitch) waypoints
         self.view: PlanView | None = None  # the plan on screen (always a good one)
         self.reference: PlanView | None = None
         self.fault: Fault | None = None  # why the newest request has no plan, if it has none
@@ -291,6 +294,7 @@ class Workbench(Edits):
             view = plan_view(outcome, self.robot, preview=job.preview and job.request.grid < self.state.request.grid)
             with self.state.lock:
                 self.view, self.fault = view, None
+                self.scene.show_fault(None)
                 self._show_view()
                 self.player.update(lambda clock: clock.set_duration(view.duration))
                 self.panels.set_playback(self.clock.playing, view.duration)
@@ -303,6 +307,7 @@ class Workbench(Edits):
             fault = locate_fault(outcome, job.change)
             with self.state.lock:
                 self.fault = fault
+                self.scene.show_fault(fault_segment(outcome))  # over the last good plan's curve, which stays
                 self._sync()
                 if not job.preview:  # while dragging, the red handle says enough
                     self.notes.notify(job.client_id, fault.title, fault.body(), color="red")
@@ -352,7 +357,7 @@ class Workbench(Edits):
             view.q[k],
             view.tip[k],
             None if view.pins is None else view.pins[k],
-            None if view.pressure_fraction is None else view.pressure_fraction[k],
+            cylinder_pressure(view, k),
         )
         now = time.perf_counter()
         if now - self._last_cursor >= CURSOR_PERIOD_S or not self.clock.playing:
