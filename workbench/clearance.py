@@ -325,10 +325,11 @@ def path_samples(robot: RobotModel, path: JointPath, parts: tuple[Part, ...], st
 
 
 @lru_cache(maxsize=64)
-def _cover(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A coarse subset of a part's spheres: (C,) their indices, and for every sphere (P,) the index into
+def _cover(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A coarse subset of a part's spheres: (C,) their indices, for every sphere (P,) the index into
     the subset of its cover and the gap g with clearance(sphere) ≥ clearance(cover) − g (distance is
-    1-Lipschitz: g = |p − c| + r_p − r_c, the same in every pose of the link)."""
+    1-Lipschitz: g = |p − c| + r_p − r_c, the same in every pose of the link), and for every cover
+    (C,) the reach of its spheres from its centre, max(|p − c| + r_p) (m)."""
     chosen: list[int] = []
     for i, centre in enumerate(part.centres):
         if not chosen or np.min(np.linalg.norm(part.centres[chosen] - centre, axis=1)) > COVER_RADIUS_M:
@@ -336,8 +337,11 @@ def _cover(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     idx = np.array(chosen)
     dist = np.linalg.norm(part.centres[:, None] - part.centres[idx][None], axis=2)
     nearest = np.argmin(dist, axis=1)
-    gap = dist[np.arange(len(dist)), nearest] + part.radii - part.radii[idx][nearest]
-    return idx, nearest, gap
+    reach = dist[np.arange(len(dist)), nearest] + part.radii
+    gap = reach - part.radii[idx][nearest]
+    spread = np.zeros(len(idx))
+    np.maximum.at(spread, nearest, reach)
+    return idx, nearest, gap, spread
 
 
 def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, world: np.ndarray,
@@ -363,9 +367,19 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, world: np.nda
     ks = np.flatnonzero(np.all(np.abs((hub - offset) @ rotation) <= reach + part.bound[1], axis=1))
     if not len(ks):
         return {}
+    cover, nearest, gap, spread = _cover(part)
+    # The cover spheres' centres first: a sphere is within the box's reach only if its cover's centre is
+    # within that reach plus the cover's spread (a large part beside a large box, the upper structure above
+    # the ground, is then dismissed on its covers alone).
+    centres = world[ks[:, None], cover[None, :]]  # (k, C, 3), without copying every sphere
+    near = np.all(np.abs((centres - offset) @ rotation) <= reach + spread[None, :, None], axis=2)
+    rows = near.any(axis=1)
+    ks, near = ks[rows], near[rows]
+    if not len(ks):
+        return {}
     world = world[ks]
     local = ((world - offset).reshape(-1, 3) @ rotation).reshape(world.shape)  # one product, not k small ones
-    close = np.all(np.abs(local) <= reach + part.radii[None, :, None], axis=2)
+    close = near[:, nearest] & np.all(np.abs(local) <= reach + part.radii[None, :, None], axis=2)
     if not close.any():
         return {}
     measured = np.full(close.shape, np.nan)
@@ -375,7 +389,6 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, world: np.nda
         if len(ki):
             measured[ki, pi] = -trimesh.proximity.signed_distance(obstacle.mesh, world[ki, pi]) - part.radii[pi]
 
-    cover, nearest, gap = _cover(part)
     coarse = np.zeros_like(close)
     coarse_k = (ks % STRIDE == 0) | (ks == len(travel) - 1)
     coarse[np.ix_(coarse_k, cover)] = True
