@@ -50,3 +50,21 @@ def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
     assert view[0].std() > 10
     changed = np.abs(view[0] - view[1]) > 20
     assert changed.mean() > 0.002, changed.mean()
+
+
+def test_a_loading_cycle_replays_every_leg_and_frame():
+    """The truck-loading cycle (four joints, three legs on one clock) records one pose per frame: the
+    recording grows by about the same amount per extra frame."""
+    from _core import robot
+
+    from workbench.planner.pipeline import plan
+    from workbench.replay import replay_html
+    from workbench.scenario import load_scenario
+
+    out = plan(load_scenario("truck-loading").updated(grid=100), robot())
+    assert out.ok and len(out.legs) == 3, out.message
+    dump = out.legs[1].samples.q
+    assert np.degrees(dump[[0, -1], 0]) == pytest.approx([90.0, 90.0])  # the truck is 90° to the left
+    sizes = [len(replay_html(out, robot(), fps=fps)) for fps in (1.0, 2.0, 4.0)]
+    per_frame = np.diff(sizes) / (np.diff([1.0, 2.0, 4.0]) * out.time_s)
+    assert per_frame.min() > 100 and per_frame.max() / per_frame.min() < 1.5

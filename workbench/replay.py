@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from workbench.request import RequestError
-from workbench.kinematics import tip_pose
+from workbench.kinematics import machine_tip_pose, tip_pose
 from workbench.planner.pipeline import PlanOutcome
-from workbench.robot import RobotModel
+from workbench.robot import RobotModel, has_swing
 
 DEFAULT_FPS = 30.0
 
@@ -28,23 +28,33 @@ def check_replay(outcome: PlanOutcome, fps: float) -> None:
     (:func:`workbench.work_bounds.check_frames`); called before anything is rendered."""
     from workbench.work_bounds import check_frames
 
-    if outcome.trajectory is None:
+    if outcome.samples is None:
         raise ValueError(f"no trajectory to replay: {outcome.message}")
-    reason = check_frames(outcome.trajectory.duration, fps)
+    reason = check_frames(outcome.time_s, fps)
     if reason:
         raise RequestError(reason)
 
 
+def world_points(pose: np.ndarray) -> np.ndarray:
+    """(K, 3) base_link points of tip poses (K, 3) ``(x, z, pitch)`` (the arm's plane) or (K, 4) ``(x, y, z, pitch)``."""
+    if pose.shape[1] == 4:
+        return pose[:, :3]
+    return np.column_stack([pose[:, 0], np.zeros(len(pose)), pose[:, 1]])
+
+
 def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FPS) -> str:
-    """The animation of ``outcome`` (which must hold a trajectory) as an HTML document."""
+    """The animation of ``outcome`` (which must hold samples: a plan, or a loading cycle's legs on one
+    clock) as an HTML document; ``robot``: the arm, unless the outcome names the machine it planned on."""
     import viser
     import yourdfpy
     from viser.extras import ViserUrdf
 
     check_replay(outcome, fps)
-    traj, path = outcome.trajectory, outcome.path
-    if traj is None or path is None:
+    samples = outcome.samples
+    paths = [leg.path for leg in outcome.legs] if outcome.legs else [outcome.path]
+    if samples is None or any(p is None for p in paths):
         raise ValueError(f"no trajectory to replay: {outcome.message}")
+    robot = outcome.robot or robot
     with contextlib.redirect_stdout(io.StringIO()):  # no banner: this server is never visited
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
@@ -54,22 +64,24 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
         # One value per actuated joint, in the URDF's order; a swing the plan does not move stays at 0.
         names = robot.joint_names
         order = [names.index(n) if n in names else len(names) for n in urdf.get_actuated_joint_names()]
-        curve = path.cartesian(np.linspace(0.0, 1.0, 200))
-        points = np.stack([curve[:, 0], np.zeros(len(curve)), curve[:, 1]], axis=1)
-        segments = np.stack([points[:-1], points[1:]], axis=1)
-        server.scene.add_line_segments("/path", segments, colors=(40, 120, 220), thickness=3.0, thickness_units="screen")
+        for k, path in enumerate(paths):
+            points = world_points(path.cartesian(np.linspace(0.0, 1.0, 200)))  # type: ignore[union-attr]
+            segments = np.stack([points[:-1], points[1:]], axis=1)
+            server.scene.add_line_segments(f"/path/{k}", segments, colors=(40, 120, 220), thickness=3.0,
+                                           thickness_units="screen")
         tip = server.scene.add_icosphere("/tip", radius=0.04, color=(220, 40, 40))
         from workbench.work_bounds import replay_frame_count
 
-        times = np.arange(replay_frame_count(traj.duration, fps)) / fps
-        q = traj.at(np.minimum(times, traj.duration))[0]
-        tips = tip_pose(robot, q)
+        times = np.arange(replay_frame_count(outcome.time_s, fps)) / fps
+        # The samples (every 1/rate s) at the frames' times; a frame falls between two samples at most.
+        q = np.column_stack([np.interp(times, samples.t, column) for column in samples.q.T])
+        tips = world_points(machine_tip_pose(robot, q) if has_swing(robot) else tip_pose(robot, q))
         urdf.update_cfg(np.append(q[0], 0.0)[order])
-        tip.position = (tips[0, 0], 0.0, tips[0, 1])
+        tip.position = tuple(tips[0])
         serializer = server.get_scene_serializer()
         for qk, pk in zip(q, tips):
             urdf.update_cfg(np.append(qk, 0.0)[order])
-            tip.position = (pk[0], 0.0, pk[1])
+            tip.position = tuple(pk)
             serializer.insert_sleep(1.0 / fps)
         serializer.insert_sleep(1.0)  # hold the final pose before the loop restarts
         return serializer.as_html()
