@@ -14,18 +14,33 @@ joint stays within ``fraction`` of its velocity, acceleration and jerk limits
 while cruising, and ``T_r`` the shortest ramp that keeps the whole motion
 within the same fraction. Time and energy come from the same dynamics and the
 same energy measure as the optimised plans.
+
+:func:`manual_baseline` drives a whole request so: one path, or a loading cycle
+(``dump_waypoint``) leg by leg as :func:`workbench.planner.cycle.cycle_legs` cuts it (the
+loaded leg and the dump with the payload, the return empty), each leg from rest to rest as
+the planned legs, its times and energies summed and its metrics those of
+:class:`~workbench.planner.cycle.CycleMetrics`, so the sweep's and the workbench's manual row
+stands beside the planned cycle on the same terms.
 """
 
 from __future__ import annotations
 
+import math
+import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from workbench.path import JointPath
-from workbench.robot import JointLimits
+from workbench.robot import JointLimits, RobotModel
 from workbench.trajectory import TimedTrajectory
+
+if TYPE_CHECKING:
+    from workbench.planner.cycle import CycleMetrics
+    from workbench.request import PlanRequest
+    from workbench.verify import Verification
 
 DEFAULT_FRACTION = 0.7  # share of each limit a careful operator uses
 
@@ -112,3 +127,122 @@ def manual_operation(path: JointPath, limits: JointLimits, fraction: float = DEF
         lo, hi = (lo, mid) if _peak_ratio(path, SteadyJoystick(v, mid), limits) <= fraction else (mid, hi)
     profile = SteadyJoystick(float(v), hi)
     return TimedTrajectory(path, profile, np.array([0.0, profile.duration]), np.array([0.0, 1.0]), profile.duration)
+
+
+MANUAL_MESSAGE = f"steady joystick at {100 * DEFAULT_FRACTION:.0f} % of the limits"
+
+
+@dataclass(frozen=True)
+class ManualLeg:
+    """The manual operation of one path (a cycle's leg, or the whole request).
+
+    Attributes:
+        name: ``path`` for a single path, else the leg's name (``loaded leg``, ``dump``, ``return leg``).
+        payload_kg: the load it carries (kg).
+        trajectory: the steady-joystick trajectory.
+        verification: its time-domain check (the same :func:`workbench.verify.verify` as a plan's).
+        energies: every energy measure of it (:func:`workbench.planner.objective.energy_measures`'
+            keys: ``effort``, ``torque`` (s), ``hydraulic_j`` (J, NaN without a hydraulic model)).
+    """
+
+    name: str
+    payload_kg: float
+    trajectory: TimedTrajectory
+    verification: Verification
+    energies: dict[str, float]
+
+    @property
+    def time_s(self) -> float:
+        return float(self.trajectory.duration)
+
+
+@dataclass(frozen=True)
+class ManualBaseline:
+    """The manual-operation baseline of a request: its path, or each leg of its loading cycle.
+
+    Attributes:
+        request: the request it drives (validated).
+        legs: one :class:`ManualLeg` per leg (a single one for a request without ``dump_waypoint``).
+        energy_key: the key in ``energies`` of the request's energy measure.
+        cycle: a cycle's metrics (cycle time = Σ leg times, t/h, energy per tonne), else None.
+        plan_time_s: wall time it took (s).
+    """
+
+    request: PlanRequest
+    legs: tuple[ManualLeg, ...]
+    energy_key: str
+    cycle: CycleMetrics | None
+    plan_time_s: float
+
+    @property
+    def time_s(self) -> float:
+        """Duration (s), a cycle's legs summed."""
+        return sum(leg.time_s for leg in self.legs)
+
+    @property
+    def energies(self) -> dict[str, float]:
+        """Every energy measure summed over the legs."""
+        return {k: sum(leg.energies[k] for leg in self.legs) for k in self.legs[0].energies}
+
+    @property
+    def energy(self) -> float:
+        """The request's energy measure (its unit: s for ``effort`` and ``torque``, J for ``hydraulic``)."""
+        return self.energies[self.energy_key]
+
+    @property
+    def verified(self) -> bool:
+        return all(leg.verification.passed for leg in self.legs)
+
+    def peak_ratio(self, kind: str) -> float:
+        """Largest peak/limit of ``kind`` (``velocity``, ``acceleration``, ``jerk``, ``effort``) over
+        joints and legs."""
+        return max(float(leg.verification.ratios[kind].max()) for leg in self.legs)
+
+    def failures(self) -> list[str]:
+        """Why it did not verify, each reason prefixed by its leg in a cycle."""
+        return [reason if leg.name == "path" else f"{leg.name}: {reason}"
+                for leg in self.legs for reason in leg.verification.failures()]
+
+
+def manual_baseline(request: PlanRequest, robot: RobotModel, fraction: float = DEFAULT_FRACTION) -> ManualBaseline:
+    """The steady-joystick operation of ``request`` on ``robot`` (the machine with its swing for
+    ``(x, y, z, pitch)`` waypoints), verified leg by leg.
+
+    Raises :class:`~workbench.request.RequestError` for a request that does not validate and
+    :class:`~workbench.path.PathError` for a path that cannot be built (the plan says the same).
+    """
+    from workbench.dynamics import dynamics_of
+    from workbench.path import joint_path
+    from workbench.planner.cycle import LEG_NAMES, CycleMetrics, cycle_legs
+    from workbench.planner.objective import MEASURE_KEYS, energy_measures
+    from workbench.robot import machine_of
+    from workbench.verify import verify
+
+    start = time.perf_counter()
+    robot = machine_of(robot) if request.spatial else robot
+    request = request.validate(robot.joint_names)
+    named = [("path", request)] if request.dump_waypoint is None else list(zip(LEG_NAMES, cycle_legs(request)))
+    legs = []
+    for name, leg in named:
+        limits = leg.joint_limits(robot.limits, robot.joint_names)
+        path = joint_path(robot, np.array(leg.waypoints))
+        traj = manual_operation(path, limits, fraction)
+        dynamics = dynamics_of(robot, leg.payload_kg)
+        samples = traj.sample(leg.sample_rate_hz, dynamics)
+        # PlanRequest.gravity is typed str, but validate() keeps it one of Gravity's values (request.py owns the type).
+        ver = verify(robot, limits, samples.t, samples.q, leg.payload_kg, leg.gravity, path.cartesian)  # type: ignore[arg-type]
+        energies = energy_measures(samples, traj.duration, robot, dynamics, robot.pump_circuit)
+        legs.append(ManualLeg(name, float(leg.payload_kg), traj, ver, energies))
+    key = MEASURE_KEYS[request.energy]
+    cycle = None
+    if request.dump_waypoint is not None:
+        total = sum(leg.time_s for leg in legs)
+        tonnes = request.payload_kg / 1000.0
+        energy = sum(leg.energies[key] for leg in legs)
+        pump_j = sum(leg.energies["hydraulic_j"] for leg in legs)
+        cycle = CycleMetrics(
+            cycle_time_s=total, leg_times_s=tuple(leg.time_s for leg in legs), payload_kg=float(request.payload_kg),
+            tonnes_per_hour=tonnes * 3600.0 / total, energy_per_tonne=energy / tonnes if tonnes > 0 else None,
+            pump_energy_kj_per_tonne=pump_j / 1e3 / tonnes if tonnes > 0 and math.isfinite(pump_j) else None,
+        )
+    return ManualBaseline(request, tuple(legs), key, cycle, time.perf_counter() - start)

@@ -6,6 +6,14 @@ without a jerk limit, the paper's Tables 5–7 comparison) and ``manual`` (the
 steady-joystick operator model of :mod:`workbench.baselines`, one per payload).
 What counts as a flat or monotone trade-off is :mod:`workbench.tradeoff`'s, as in the
 workbench's Trade-off tab.
+
+A loading cycle (a request with ``dump_waypoint``, e.g. ``--scenario truck-loading``) is swept
+the same way, each row a whole cycle (:mod:`workbench.planner.cycle`: loaded leg, dump, return leg
+empty) with its cycle metrics in the columns of :data:`CYCLE_COLUMNS` (empty for a single path):
+cycle time, the legs' times, tonnes per hour and energy per tonne; the manual row drives each leg
+(:func:`workbench.baselines.manual_baseline`: payload 0 on the return, times summed). Its markdown
+(:func:`table4_markdown`) and plot (:func:`tradeoff_png`) are then the cycle's: cycle time against
+energy per tonne instead of the paper's Table 4, which is for one lift.
 """
 
 from __future__ import annotations
@@ -19,8 +27,6 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from workbench.request import PlanRequest, RequestError
 from workbench.tradeoff import is_flat, is_monotone, relative_spread
 
@@ -33,8 +39,13 @@ PAPER_TABLE4 = {
 COLUMNS = [
     "method", "payload_kg", "eta", "gravity", "time_s", "energy", "hydraulic_energy_j", "peak_velocity_ratio",
     "peak_acceleration_ratio", "peak_jerk_ratio", "binding", "verified", "plan_time_s", "scp_iterations", "status",
-    "message",
+    "message", "cycle_time_s", "loaded_s", "dump_s", "return_s", "tonnes_per_hour", "energy_per_tonne",
+    "pump_energy_kj_per_tonne",
 ]
+CYCLE_COLUMNS = ("cycle_time_s", "loaded_s", "dump_s", "return_s", "tonnes_per_hour", "energy_per_tonne",
+                 "pump_energy_kj_per_tonne")
+"""A cycle row's metrics: cycle time, loaded leg, dump and return leg (s), t/h, energy per tonne (the
+measure's unit per t) and the pump's energy per tonne (kJ/t); absent from a single path's rows."""
 
 
 @dataclass(frozen=True)
@@ -52,13 +63,14 @@ def run_job(job: Job) -> dict:
 
     robot = load_robot()
     row = {"method": job.method, "payload_kg": job.request.payload_kg, "gravity": job.request.gravity,
-           "eta": "" if job.method == "manual" else job.request.eta}
+           "eta": "" if job.method == "manual" else job.request.eta, "cycle": job.request.dump_waypoint is not None}
     if job.method == "manual":
         return {**row, **manual_row(job.request, robot)}
     out = plan(job.request, robot, backend=job.backend)
     ver = out.verification
     return {
         **row,
+        **(cycle_columns(out.cycle) if row["cycle"] else {}),
         "time_s": out.time_s,
         "energy": out.energy,
         "hydraulic_energy_j": out.energies.get("hydraulic_j", math.nan),
@@ -74,37 +86,47 @@ def run_job(job: Job) -> dict:
     }
 
 
+def cycle_columns(metrics) -> dict:
+    """The :data:`CYCLE_COLUMNS` of a cycle's :class:`~workbench.planner.cycle.CycleMetrics` (NaN for
+    a cycle that has none: a leg failed; and for a metric per tonne without a payload)."""
+    if metrics is None:
+        return dict.fromkeys(CYCLE_COLUMNS, math.nan)
+
+    def number(x: float | None) -> float:
+        return math.nan if x is None else float(x)
+
+    loaded, dump, back = (tuple(metrics.leg_times_s) + (math.nan,) * 3)[:3]
+    return {"cycle_time_s": metrics.cycle_time_s, "loaded_s": loaded, "dump_s": dump, "return_s": back,
+            "tonnes_per_hour": metrics.tonnes_per_hour, "energy_per_tonne": number(metrics.energy_per_tonne),
+            "pump_energy_kj_per_tonne": number(metrics.pump_energy_kj_per_tonne)}
+
+
 def manual_row(request: PlanRequest, robot) -> dict:
-    """Time, energy and peaks of the manual-operation baseline for the request's path and payload."""
-    import time
+    """Time, energy and peaks of the manual-operation baseline for the request's path and payload
+    (for a loading cycle: every leg driven so, the return empty, times and energies summed, and the
+    cycle's columns)."""
+    from workbench.baselines import MANUAL_MESSAGE, manual_baseline
+    from workbench.path import PathError
 
-    from workbench.baselines import manual_operation
-    from workbench.dynamics import dynamics_of
-    from workbench.path import joint_path
-    from workbench.robot import machine_of
-    from workbench.planner.objective import energy_measures
-    from workbench.verify import verify
-
-    start = time.perf_counter()
-    robot = machine_of(robot) if request.spatial else robot
-    limits = request.joint_limits(robot.limits, robot.joint_names)
-    path = joint_path(robot, np.array(request.waypoints))
-    traj = manual_operation(path, limits)
-    dynamics = dynamics_of(robot, request.payload_kg)
-    samples = traj.sample(request.sample_rate_hz, dynamics)
-    # PlanRequest.gravity is typed str, but validate() keeps it one of Gravity's values (request.py owns the type).
-    ver = verify(robot, limits, samples.t, samples.q, request.payload_kg, request.gravity, path.cartesian)  # type: ignore[arg-type]
+    try:
+        manual = manual_baseline(request, robot)
+    except (RequestError, PathError) as exc:  # the plans of this path say the same
+        return {"time_s": math.nan, "energy": math.nan, "verified": False, "status": "unreachable",
+                "message": str(exc), **(cycle_columns(None) if request.dump_waypoint is not None else {})}
+    failures = manual.failures()
     return {
-        "time_s": traj.duration,
-        "energy": energy_measures(samples, traj.duration, robot, dynamics, robot.pump_circuit)[request.energy],
-        "peak_velocity_ratio": float(ver.ratios["velocity"].max()),
-        "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()),
-        "peak_jerk_ratio": float(ver.ratios["jerk"].max()),
-        "verified": ver.passed,
-        "plan_time_s": time.perf_counter() - start,
+        "time_s": manual.time_s,
+        "energy": manual.energy,
+        "hydraulic_energy_j": manual.energies["hydraulic_j"],
+        "peak_velocity_ratio": manual.peak_ratio("velocity"),
+        "peak_acceleration_ratio": manual.peak_ratio("acceleration"),
+        "peak_jerk_ratio": manual.peak_ratio("jerk"),
+        "verified": manual.verified,
+        "plan_time_s": manual.plan_time_s,
         "scp_iterations": 0,
-        "status": "ok" if ver.passed else "not verified",
-        "message": "steady joystick at 70 % of the limits",
+        "status": "ok" if manual.verified else "not verified",
+        "message": MANUAL_MESSAGE if not failures else f"{MANUAL_MESSAGE}; " + "; ".join(failures),
+        **(cycle_columns(manual.cycle) if request.dump_waypoint is not None else {}),
     }
 
 
@@ -121,9 +143,11 @@ def jobs_for(base: PlanRequest, payloads, etas, backend: str) -> list[Job]:
 
 
 def refused_row(job: Job, reason: str) -> dict:
+    cycle = job.request.dump_waypoint is not None
     return {"method": job.method, "payload_kg": job.request.payload_kg, "eta": job.request.eta,
             "gravity": job.request.gravity, "time_s": math.nan, "energy": math.nan, "verified": False,
-            "status": "invalid input", "message": reason}
+            "status": "invalid input", "message": reason, "cycle": cycle,
+            **(dict.fromkeys(CYCLE_COLUMNS, math.nan) if cycle else {})}
 
 
 def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", workers: int | None = None,
@@ -181,7 +205,10 @@ def _fmt(x, digits=3):
 
 
 def table4_markdown(rows: list[dict], payloads, etas, gravity: str) -> str:
-    """The sweep laid out like the paper's Table 4, with the paper's figures beside ours."""
+    """The sweep laid out like the paper's Table 4, with the paper's figures beside ours; a loading
+    cycle's sweep as :func:`cycle_markdown` (Table 4 is for one lift)."""
+    if any(r.get("cycle") for r in rows):
+        return cycle_markdown(rows, payloads, etas, gravity)
     lines = [
         f"# Time–energy trade-off (gravity {gravity})",
         "",
@@ -220,18 +247,79 @@ def table4_markdown(rows: list[dict], payloads, etas, gravity: str) -> str:
                 notes.append(f"- {payload:g} kg: T moves {100 * spread:.1f} % over η₁.")
     lines += ["", "## Notes", "", *notes, ""]
     lines += ["## Fidelity to Table 4", "", *fidelity_notes(rows, payloads, etas), ""]
-    lines += ["## Jerk limit (η₁ = 0.5 where swept): jerk-limited vs jerk-free vs one-pass", "",
-              "| payload | method | T (s) | peak velocity | peak acceleration | peak jerk | verified |",
-              "|---|---|---|---|---|---|---|"]
+    lines += jerk_section(rows, payloads)
+    return "\n".join(lines)
+
+
+def jerk_section(rows: list[dict], payloads) -> list[str]:
+    """Markdown lines: jerk-limited vs jerk-free vs one-pass at η₁ = 0.5, their T and peak ratios."""
+    lines = ["## Jerk limit (η₁ = 0.5 where swept): jerk-limited vs jerk-free vs one-pass", "",
+             "| payload | method | T (s) | peak velocity | peak acceleration | peak jerk | verified |",
+             "|---|---|---|---|---|---|---|"]
     for payload in payloads:
         for method in ("optimal", "jerk-free", "one-pass"):
             r = _find(rows, method, payload, 0.5)
-            if r is None or "peak_jerk_ratio" not in r:
+            if r is None or not math.isfinite(r.get("peak_jerk_ratio", math.nan)):
                 continue
             lines.append(f"| {payload:g} kg | {method} | {_fmt(r['time_s'])} | {100 * r['peak_velocity_ratio']:.0f} % | "
                          f"{100 * r['peak_acceleration_ratio']:.0f} % | {100 * r['peak_jerk_ratio']:.0f} % | "
                          f"{'yes' if r['verified'] else 'no'} |")
     lines += ["", "Peaks are fractions of each joint's limit, worst joint, measured on the 100 Hz samples.", ""]
+    return lines
+
+
+def cycle_markdown(rows: list[dict], payloads, etas, gravity: str) -> str:
+    """A loading cycle's sweep: per payload and η₁ the cycle time, its legs, t/h and energy per tonne of
+    the verified jerk-limited cycle, the manual operator's cycle beside them, and whether the front is
+    flat and monotone (cycle time falls and energy rises as η₁ grows, :mod:`workbench.tradeoff`)."""
+    lines = [
+        f"# Loading-cycle trade-off (gravity {gravity})",
+        "",
+        ("Each row is a whole cycle: the loaded leg (fill to the dump waypoint), the dump and the return leg "
+         "(empty), each from rest to rest, jerk-limited and verified, all weighed as η₁·ΣT/ΣT_ref + (1 − η₁)·ΣE/ΣE_ref. "
+         "t/h: the payload per cycle at this cycle time, repeated without pause (the digging stroke is not "
+         "modelled). E per t: the optimised energy measure over the cycle per tonne loaded (s/t for the dynamic "
+         "effort); pump kJ/t: the pump's energy per tonne. The manual operator drives each leg with a steady "
+         "joystick (within 70 % of every limit)."),
+        "",
+        "| payload | method | η₁ | cycle (s) | loaded (s) | dump (s) | return (s) | t/h | E per t | pump kJ/t | verified |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    notes = []
+
+    def line(payload, name, eta, r) -> str:
+        cells = [_fmt(r and r.get(k)) for k in ("cycle_time_s", "loaded_s", "dump_s", "return_s")]
+        cells += [_fmt(r and r.get("tonnes_per_hour"), 2), _fmt(r and r.get("energy_per_tonne"), 3),
+                  _fmt(r and r.get("pump_energy_kj_per_tonne"), 1)]
+        return f"| {payload:g} kg | {name} | {eta} | " + " | ".join(cells) + f" | {'yes' if r and r['verified'] else 'no'} |"
+
+    for payload in payloads:
+        for eta in sorted(etas, reverse=True):
+            r = _find(rows, "optimal", payload, eta)
+            lines.append(line(payload, {1.0: "time-optimal", 0.0: "energy-optimal"}.get(eta, "time–energy"), f"{eta:g}", r))
+            if r and r["status"] not in ("ok",):
+                notes.append(f"- {payload:g} kg, η₁ = {eta:g}: {r['status']} — {r['message']}")
+        m = _find(rows, "manual", payload)
+        lines.append(line(payload, "manual operation", "—", m))
+        good = sorted((r for r in rows if r["method"] == "optimal" and r["payload_kg"] == payload and r["verified"]),
+                      key=lambda r: r["eta"])
+        times = [r["cycle_time_s"] for r in good]
+        flat = is_flat(times)
+        if flat is not None:
+            spread = relative_spread(times)
+            notes.append(f"- {payload:g} kg: " + (f"**the trade-off is flat** — the cycle time moves {100 * spread:.2f} % "
+                                                  "over η₁." if flat else f"the cycle time moves {100 * spread:.1f} % over η₁."))
+            monotone = is_monotone(times, increasing=False, rel_tol=1e-3) and is_monotone(
+                [r["energy"] for r in good], increasing=True, rel_tol=1e-3)
+            notes.append(f"  The cycle time {'falls' if monotone else 'does not fall'} and its energy "
+                         f"{'rises' if monotone else 'does not rise'} as η₁ grows (within 0.1 %).")
+        best = _find(rows, "optimal", payload, max(etas))
+        if m and m["verified"] and best and best["verified"]:
+            notes.append(f"- {payload:g} kg, η₁ = {max(etas):g}: the planned cycle takes "
+                         f"{100 * (1 - best['cycle_time_s'] / m['cycle_time_s']):.0f} % less time than the manual "
+                         f"operator's ({_fmt(best['tonnes_per_hour'], 2)} against {_fmt(m['tonnes_per_hour'], 2)} t/h).")
+    lines += ["", "## Notes", "", *notes, ""]
+    lines += jerk_section(rows, payloads)
     return "\n".join(lines)
 
 
@@ -265,31 +353,44 @@ def fidelity_notes(rows: list[dict], payloads, etas) -> list[str]:
 
 
 def tradeoff_png(rows: list[dict], payloads, path: Path) -> None:
-    """T against E per payload: the optimal rows (the front, labelled by η₁) and the manual baseline."""
+    """T against E per payload: the optimal rows (the front, labelled by η₁) and the manual baseline;
+    for a loading cycle the cycle time against the energy per tonne (payloads with a load only)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    cycle = any(r.get("cycle") for r in rows)
+    x_key, y_key = ("energy_per_tonne", "cycle_time_s") if cycle else ("energy", "time_s")
+
+    def finite(r: dict | None) -> bool:
+        return r is not None and math.isfinite(r.get(x_key, math.nan)) and math.isfinite(r.get(y_key, math.nan))
+
     fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
     for k, payload in enumerate(payloads):
         color = f"C{k}"
-        opt = sorted((r for r in rows if r["method"] == "optimal" and r["payload_kg"] == payload
-                      and not math.isnan(r["time_s"])), key=lambda r: r["eta"])
+        opt = sorted((r for r in rows if r["method"] == "optimal" and r["payload_kg"] == payload and finite(r)),
+                     key=lambda r: r["eta"])
         if opt:
-            ax.plot([r["energy"] for r in opt], [r["time_s"] for r in opt], "o-", color=color,
+            ax.plot([r[x_key] for r in opt], [r[y_key] for r in opt], "o-", color=color,
                     label=f"{payload:g} kg, optimal")
             labels: dict[tuple[float, float], list[str]] = {}  # coinciding points share one label
             for r in opt:
-                labels.setdefault((round(r["energy"], 4), round(r["time_s"], 3)), []).append(f"{r['eta']:g}")
+                labels.setdefault((round(r[x_key], 4), round(r[y_key], 3)), []).append(f"{r['eta']:g}")
             for (e, t), etas in labels.items():
                 ax.annotate("η₁=" + ", ".join(etas), (e, t), fontsize=7, xytext=(3, 3), textcoords="offset points")
         m = _find(rows, "manual", payload)
-        if m:
-            ax.plot([m["energy"]], [m["time_s"]], "s", color=color, mfc="none", ms=9, label=f"{payload:g} kg, manual")
-    ax.set_xlabel("energy E = ∫ Σ (τ/τ̄)² dt  [s]")
-    ax.set_ylabel("duration T  [s]")
-    ax.set_title("Time–energy trade-off (Pareto front per payload)")
+        if finite(m):
+            assert m is not None
+            ax.plot([m[x_key]], [m[y_key]], "s", color=color, mfc="none", ms=9, label=f"{payload:g} kg, manual")
+    if cycle:
+        ax.set_xlabel("energy per tonne loaded (the optimised measure per t; s/t for the effort)")
+        ax.set_ylabel("cycle time  [s]")
+        ax.set_title("Loading cycle: cycle time against energy per tonne, per payload")
+    else:
+        ax.set_xlabel("energy E = ∫ Σ (τ/τ̄)² dt  [s]")
+        ax.set_ylabel("duration T  [s]")
+        ax.set_title("Time–energy trade-off (Pareto front per payload)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

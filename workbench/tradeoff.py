@@ -13,6 +13,20 @@ load visibly costs time at η₁ < 1.
 Used by ``workbench sweep`` (:mod:`workbench.sweep`, its table and fidelity
 notes) and by the workbench's Trade-off tab (:mod:`workbench.app.analysis`).
 Pure Python; planning is the caller's (:func:`compute_front` takes the planner).
+
+**Loading cycles.** A request with ``dump_waypoint`` (``truck-loading``) plans as a whole
+cycle (:mod:`workbench.planner.cycle`), and its front is the cycle's: each point's ``time_s``
+and ``energy`` are the cycle's totals (loaded leg, dump, return), and it carries the cycle's
+metrics besides (:class:`FrontPoint`: ``cycle_time_s``, ``leg_times_s``, ``tonnes_per_hour``,
+``energy_per_tonne``, ``pump_energy_kj_per_tonne``; None for a single path). For the
+Trade-off tab of a cycle, :meth:`Front.axis` gives any of them per point, in η₁ order
+(``front.axis("cycle_time_s")``, ``front.axis("energy_per_tonne")``), and
+:meth:`PayloadFronts.values_at` a metric per payload at one η₁
+(``fronts.values_at(0.5, "tonnes_per_hour")``); :attr:`Front.cycle` says which kind of front it
+is. Flatness and monotonicity are the same rules on the same totals (the cycle time is the sum of
+the legs' durations, ``time_s``). The energy per tonne is undefined without a payload (the empty
+front of the payload axis): None there. The manual operator's cycle, for comparison, is
+:func:`workbench.baselines.manual_baseline`.
 """
 
 from __future__ import annotations
@@ -81,17 +95,30 @@ def is_monotone(values: Sequence[float], increasing: bool, rel_tol: float = 0.0)
     return all(b <= a + rel_tol * abs(a) for a, b in pairs)
 
 
+CYCLE_AXES = ("cycle_time_s", "tonnes_per_hour", "energy_per_tonne", "pump_energy_kj_per_tonne")
+"""The per-point metrics of a loading cycle's front (see :class:`FrontPoint`)."""
+AXES = ("eta", "time_s", "energy", *CYCLE_AXES)
+"""What :meth:`Front.axis` reads off the points."""
+
+
 @dataclass(frozen=True)
 class FrontPoint:
     """One plan of a front.
 
     Attributes:
         eta: its η₁.
-        time_s: duration T (s), NaN if it has no plan.
-        energy: E (s), the request's energy measure, NaN if it has no plan.
+        time_s: duration T (s), NaN if it has no plan; a cycle's total (= ``cycle_time_s``).
+        energy: E (s), the request's energy measure, NaN if it has no plan; a cycle's total.
         status: the plan status (``ok``, ``infeasible``…).
         message: the planner's message.
         verified: its time-domain verification passed.
+        cycle_time_s: a loading cycle's time (s), Σ ``leg_times_s``; None for a single path or no plan.
+        leg_times_s: the cycle's (loaded leg, dump, return leg) durations (s); () for a single path.
+        tonnes_per_hour: the cycle's payload per cycle at its cycle time, repeated (t/h); None as above.
+        energy_per_tonne: the cycle's energy (the measure of ``energy``) per tonne loaded (its unit per
+            t); None for a single path, no plan, or no payload.
+        pump_energy_kj_per_tonne: the pump's energy over the cycle per tonne (kJ/t); None as above, or
+            without a hydraulic model.
     """
 
     eta: float
@@ -100,14 +127,28 @@ class FrontPoint:
     status: str
     message: str = ""
     verified: bool = False
+    cycle_time_s: float | None = None
+    leg_times_s: tuple[float, ...] = ()
+    tonnes_per_hour: float | None = None
+    energy_per_tonne: float | None = None
+    pump_energy_kj_per_tonne: float | None = None
 
     @property
     def ok(self) -> bool:
         return self.status == "ok" and math.isfinite(self.time_s)
 
+    def value(self, axis: str) -> float:
+        """The point's ``axis`` (one of :data:`AXES`) as a float, NaN where it has none."""
+        if axis not in AXES:
+            raise ValueError(f"axis: one of {AXES}, got {axis!r}")
+        v = getattr(self, axis)
+        return math.nan if v is None else float(v)
+
     @classmethod
     def of(cls, eta: float, outcome: PlanOutcome) -> FrontPoint:
+        """The point of ``outcome``, planned at ``eta`` (a cycle's with its metrics)."""
         ver = outcome.verification
+        cycle = outcome.cycle
         return cls(
             float(eta),
             float(outcome.time_s),
@@ -115,6 +156,12 @@ class FrontPoint:
             outcome.status.value,
             outcome.message,
             bool(ver is not None and ver.passed and outcome.ok),
+            cycle_time_s=None if cycle is None else float(cycle.cycle_time_s),
+            leg_times_s=() if cycle is None else tuple(float(t) for t in cycle.leg_times_s),
+            tonnes_per_hour=None if cycle is None else float(cycle.tonnes_per_hour),
+            energy_per_tonne=None if cycle is None or cycle.energy_per_tonne is None else float(cycle.energy_per_tonne),
+            pump_energy_kj_per_tonne=None if cycle is None or cycle.pump_energy_kj_per_tonne is None
+            else float(cycle.pump_energy_kj_per_tonne),
         )
 
 
@@ -137,6 +184,18 @@ class Front:
     @property
     def payload_kg(self) -> float:
         return float(self.request.payload_kg)
+
+    @property
+    def cycle(self) -> bool:
+        """It is a loading cycle's front (the request has a ``dump_waypoint``): its points carry the
+        cycle's metrics."""
+        return self.request.dump_waypoint is not None
+
+    def axis(self, name: str, good_only: bool = True) -> tuple[float, ...]:
+        """``name`` (one of :data:`AXES`: ``eta``, ``time_s``, ``energy``, ``cycle_time_s``,
+        ``tonnes_per_hour``, ``energy_per_tonne``, ``pump_energy_kj_per_tonne``) of each point, ascending
+        in η₁; of the good points only unless ``good_only`` is False (NaN where a point has none)."""
+        return tuple(p.value(name) for p in (self.good if good_only else self.points))
 
     @property
     def complete(self) -> bool:
@@ -216,11 +275,16 @@ class PayloadFronts:
 
     def times_at(self, eta: float) -> tuple[tuple[float, float], ...]:
         """(payload kg, T s) of the good points at ``eta``, ascending in payload."""
+        return self.values_at(eta, "time_s")
+
+    def values_at(self, eta: float, axis: str) -> tuple[tuple[float, float], ...]:
+        """(payload kg, ``axis`` of :data:`AXES`) of the good points at ``eta``, ascending in payload
+        (a cycle's ``tonnes_per_hour`` against payload, say); points without the metric are left out."""
         out = []
         for f in self.fronts:
             p = f.point(eta)
-            if p is not None and p.ok:
-                out.append((f.payload_kg, p.time_s))
+            if p is not None and p.ok and math.isfinite(v := p.value(axis)):
+                out.append((f.payload_kg, v))
         return tuple(out)
 
 

@@ -1,0 +1,181 @@
+"""Plan time of the full ``truck-loading`` cycle (four joints, three legs), banded beside Clarabel.
+
+Usage: python benchmarks/bench_cycle.py [--runs 5] [--grid 1000] [--eta 0.5] [--backends banded,clarabel]
+                                        [--profile 0]
+
+The cycle (loaded leg, dump, return leg; :mod:`workbench.planner.cycle`) is planned jerk-limited with
+the hydraulic rows and verified, by each back end in the same run. Two cases per back end:
+
+- **cold**: the first plan of the task, the task references (an η₁ = 1 plan of each leg,
+  :data:`workbench.planner.pipeline.REFERENCES`) not yet cached;
+- **warm**: the same request planned again, the references cached (as every replan of a
+  session after its first).
+
+Printed as medians over ``--runs`` runs: each leg's plan time (its ``solver.plan_time_s``: path,
+clearance, dynamics, every solve and the verification of that leg), the whole cycle's wall time of
+``plan()`` (the legs plus the cycle's references and the join), the banded/Clarabel ratio, each
+plan's status, cycle time and solves. A second table says where the time goes, per stage, from timers
+put around the pipeline's stages from outside the package (module attributes wrapped, nothing
+added to the package): path and IK, the clearance check, the task references (their own path, rows
+and solves), the convex problem's build (path dynamics and rows), the solves, the verification of each
+pass (timing, resampling and the time-domain check), the samples' energies and hydraulic state, and
+the rest. A stage's time excludes the stages called inside it, except the references, which include
+theirs. ``--profile N`` adds cProfile's N costliest functions (cumulative) of one warm banded plan.
+
+The machine may be shared: compare medians and ratios within one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import pstats
+import statistics
+import time
+import warnings
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from workbench.planner import cycle, pipeline
+from workbench.planner.objective import ReferenceCache
+from workbench.robot import load_robot
+from workbench.scenario import load_scenario
+
+TARGET_S = 0.15  # issue #12: the banded cycle plan's median
+STAGES = ("path/IK", "clearance", "references", "problem build", "solver", "verification", "energies/hydraulic")
+
+
+class StageTimers:
+    """Exclusive wall time (s) per stage of the plans made while :meth:`installed`.
+
+    A stage entered inside another is charged to itself and taken off the outer one, except inside
+    ``references``, which keeps everything it calls (a reference is its own small plan).
+    """
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+        self._stack: list[list[Any]] = []  # [stage, start, time of the stages inside]
+
+    def wrap(self, stage: str, fn: Callable) -> Callable:
+        def timed(*args, **kwargs):
+            if self._stack and self._stack[-1][0] == "references":
+                return fn(*args, **kwargs)
+            frame = [stage, time.perf_counter(), 0.0]
+            self._stack.append(frame)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self._stack.pop()
+                elapsed = time.perf_counter() - frame[1]
+                self.seconds[stage] += elapsed - frame[2]
+                if self._stack:
+                    self._stack[-1][2] += elapsed
+
+        return timed
+
+    @contextmanager
+    def installed(self) -> Iterator[StageTimers]:
+        """Wrap the pipeline's stages (module attributes, restored on exit)."""
+        backend = pipeline._backend
+        targets = [
+            (pipeline, "joint_path", "path/IK"), (cycle, "joint_path", "path/IK"),
+            (pipeline, "path_clearance", "clearance"),
+            (pipeline, "task_reference", "references"),
+            (pipeline, "build_problem", "problem build"),
+            (pipeline, "timed_trajectory", "verification"), (pipeline, "verify", "verification"),
+            (pipeline, "path_deviation", "verification"),
+            (pipeline, "energy_measures", "energies/hydraulic"), (pipeline, "hydraulic_state", "energies/hydraulic"),
+        ]
+        saved = [(module, name, getattr(module, name)) for module, name, _ in targets]
+        for module, name, stage in targets:
+            setattr(module, name, self.wrap(stage, getattr(module, name)))
+        pipeline._backend = lambda name: self.wrap("solver", backend(name))  # type: ignore[assignment]
+        try:
+            yield self
+        finally:
+            for module, name, fn in saved:
+                setattr(module, name, fn)
+            pipeline._backend = backend  # type: ignore[assignment]
+
+
+def timed_plan(request, robot, backend: str, cold: bool) -> tuple[float, Any, dict[str, float]]:
+    """(wall s, outcome, seconds per stage) of one cycle plan; ``cold``: with the references not cached."""
+    if cold:
+        pipeline.REFERENCES = ReferenceCache()  # what task_reference looks up: a fresh, empty cache
+    timers = StageTimers()
+    with timers.installed():
+        start = time.perf_counter()
+        out = pipeline.plan(request, robot, backend=backend)
+        wall = time.perf_counter() - start
+    return wall, out, dict(timers.seconds)
+
+
+def median(values) -> float:
+    values = [v for v in values if v == v]
+    return statistics.median(values) if values else float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5)
+    parser.add_argument("--grid", type=int, default=1000)
+    parser.add_argument("--eta", type=float, default=0.5)
+    parser.add_argument("--backends", default="banded,clarabel", help="comma-separated back ends, side by side")
+    parser.add_argument("--profile", type=int, default=0, help="print cProfile's N costliest functions of a warm banded plan")
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")  # cvxpy's "solution may be inaccurate": the status column says it
+    robot = load_robot()
+    request = load_scenario("truck-loading").updated(grid=args.grid, eta=args.eta)
+    backends = args.backends.split(",")
+    pipeline.plan(request, robot, backend=backends[0])  # warm-up: imports, geometry and kernel caches
+    print(f"truck-loading cycle: 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
+          f"{request.payload_kg:g} kg; medians of {args.runs} runs (target: banded ≤ {TARGET_S} s)")
+    print(f"{'backend':>8} {'refs':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
+          f"{'status':>16} {'verified':>8} {'T cycle s':>9} {'t/h':>6} {'solves':>6}")
+    medians: dict[tuple[str, str], float] = {}
+    stages: dict[tuple[str, str], dict[str, float]] = {}
+    for backend in backends:
+        runs: dict[str, list[tuple[float, Any, dict[str, float]]]] = {"cold": [], "warm": []}
+        for _ in range(args.runs):
+            runs["cold"].append(timed_plan(request, robot, backend, cold=True))
+            runs["warm"].append(timed_plan(request, robot, backend, cold=False))
+        for case, done in runs.items():
+            out = done[-1][1]
+            legs = [median([o.legs[k].solver.plan_time_s if len(o.legs) > k and o.legs[k].solver else float("nan")
+                            for _, o, _ in done]) for k in range(3)]
+            wall = median([w for w, _, _ in done])
+            medians[backend, case] = wall
+            stages[backend, case] = {s: median([st.get(s, 0.0) for _, _, st in done]) for s in STAGES}
+            stages[backend, case]["total"] = wall
+            ok = all(o.ok for _, o, _ in done)
+            tph = out.cycle.tonnes_per_hour if out.cycle else float("nan")
+            solves = out.solver.solves if out.solver else 0
+            print(f"{backend:>8} {case:>4} {legs[0]:8.3f} {legs[1]:7.3f} {legs[2]:8.3f} {wall:8.3f} "
+                  f"{out.status.value:>16} {ok!s:>8} {out.time_s:9.3f} {tph:6.2f} {solves:6d}")
+            if not out.ok:
+                print(f"{'':>14}{out.message[:150]}")
+    if "banded" in backends and "clarabel" in backends:
+        for case in ("cold", "warm"):
+            print(f"banded/clarabel {case}: {medians['banded', case] / medians['clarabel', case]:.3f}")
+    print("\nwhere the time goes (s per cycle plan, medians; share of the median wall time)")
+    print(f"{'backend':>8} {'refs':>4} " + " ".join(f"{s:>18}" for s in (*STAGES, "other", "outside solver")))
+    for (backend, case), st in stages.items():
+        other = st["total"] - sum(st[s] for s in STAGES)
+        outside = st["total"] - st["solver"]
+        cells = [st[s] for s in STAGES] + [other, outside]
+        print(f"{backend:>8} {case:>4} " + " ".join(f"{v:8.3f} ({100 * v / st['total']:5.1f} %)" for v in cells))
+    if args.profile:
+        profile = cProfile.Profile()
+        profile.enable()
+        pipeline.plan(request, robot, backend="banded")
+        profile.disable()
+        text = io.StringIO()
+        pstats.Stats(profile, stream=text).sort_stats("cumulative").print_stats(args.profile)
+        print("\ncProfile of one warm banded cycle plan\n" + text.getvalue())
+
+
+if __name__ == "__main__":
+    main()
