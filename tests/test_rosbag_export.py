@@ -179,3 +179,22 @@ def test_plan_refuses_an_existing_bag_before_planning(tmp_path, existing):
     assert "status" not in out  # refused before planning: no summary printed
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert target.is_dir() and not any(target.iterdir()) if existing == "directory" else target.read_text() == "keep me"
+
+
+def test_a_loading_cycles_bag_holds_the_four_joints_on_one_clock(tmp_path):
+    """The truck-loading cycle's joined samples (swing first; torques laid out by column by the spatial
+    dynamics) read back number for number."""
+    from workbench.scenario import load_scenario
+
+    cycle = plan(load_scenario("truck-loading").updated(grid=GRID), robot())
+    assert cycle.ok and cycle.robot.joint_names[0] == "swing_joint", cycle.message
+    path = tmp_path / "cycle"
+    write_bag(path, bag_records(cycle, cycle.robot.joint_names))
+    topics, _ = read_bag(path)
+    states = topics[JOINT_STATES_TOPIC]
+    assert len(states) == len(cycle.samples.t)
+    assert all(list(m.name) == list(cycle.robot.joint_names) for _, _, m in states)
+    assert np.array_equal(np.array([m.position for _, _, m in states]), cycle.samples.q)
+    assert np.array_equal(np.array([m.effort for _, _, m in states]), cycle.samples.tau)
+    (_, _, trajectory), = topics[TRAJECTORY_TOPIC]
+    assert stamp_ns(trajectory.points[-1].time_from_start) == round(cycle.samples.t[-1] * 1e9)

@@ -73,7 +73,9 @@ def bag_records(outcome: PlanOutcome, joint_names: tuple[str, ...], start_ns: in
     if sm is None:
         raise ValueError(f"no trajectory to export: {outcome.message}")
     n = len(joint_names)
-    blocks = {"q": sm.q, "qd": sm.qd, "qdd": sm.qdd, "tau": sm.tau}
+    # Rows as contiguous float64 (the CDR serialiser views each row's bytes; a joined cycle's arrays may be
+    # laid out by column).
+    blocks = {name: np.ascontiguousarray(getattr(sm, name), dtype=np.float64) for name in ("q", "qd", "qdd", "tau")}
     for name, values in blocks.items():
         if values.shape != (len(sm.t), n):
             raise ValueError(f"{name} has shape {values.shape}, expected ({len(sm.t)}, {n}) for {n} joints")
@@ -98,8 +100,8 @@ def bag_records(outcome: PlanOutcome, joint_names: tuple[str, ...], start_ns: in
         return Header(stamp=Time(sec=sec, nanosec=nanosec), frame_id="")
 
     points = [
-        Point(positions=sm.q[k], velocities=sm.qd[k], accelerations=sm.qdd[k],
-              effort=sm.tau[k], time_from_start=Duration(*divmod(int(offsets[k]), 1_000_000_000)))
+        Point(positions=blocks["q"][k], velocities=blocks["qd"][k], accelerations=blocks["qdd"][k],
+              effort=blocks["tau"][k], time_from_start=Duration(*divmod(int(offsets[k]), 1_000_000_000)))
         for k in range(len(sm.t))
     ]
     trajectory = Trajectory(header=header(start_ns), joint_names=names, points=points)
@@ -107,8 +109,8 @@ def bag_records(outcome: PlanOutcome, joint_names: tuple[str, ...], start_ns: in
                          bytes(store.serialize_cdr(trajectory, TRAJECTORY_TYPE)))]
     for k in range(len(sm.t)):
         stamp = start_ns + int(offsets[k])
-        state = JointState(header=header(stamp), name=names, position=sm.q[k], velocity=sm.qd[k],
-                           effort=sm.tau[k])
+        state = JointState(header=header(stamp), name=names, position=blocks["q"][k], velocity=blocks["qd"][k],
+                           effort=blocks["tau"][k])
         records.append(BagRecord(JOINT_STATES_TOPIC, JOINT_STATE_TYPE, stamp,
                                  bytes(store.serialize_cdr(state, JOINT_STATE_TYPE))))
     return records
