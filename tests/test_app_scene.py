@@ -75,7 +75,7 @@ def test_the_work_site_is_drawn_and_a_waypoint_in_the_trucks_side_is_shown_as_it
     """lift-to-truck: the dig area and the truck's six boxes are drawn where the scene puts them; the last
     waypoint dragged into the truck's side is refused naming the segment and the obstacle, both ends of the
     segment turn red, the message is the notification's body, and the last good plan stays on screen."""
-    from workbench.app.scene import FAULT_COLOR
+    from workbench.app.scene import FAULT_COLOR, FAULT_PATH_COLOR
     from workbench.scenario import load_scenario
 
     request = load_scenario("lift-to-truck").updated(grid=100)
@@ -98,3 +98,40 @@ def test_the_work_site_is_drawn_and_a_waypoint_in_the_trucks_side_is_shown_as_it
     assert fault.message in fault.body() and fault.waypoints == frozenset({2, 3})
     colors = [tuple(int(c) for c in h.dot.color) for h in wb.scene._handles]
     assert colors[2] == colors[3] == FAULT_COLOR and wb.view is good
+    # the refused segment is drawn in red over the last good plan's curve, from waypoint 3 to the moved 4
+    red = wb.scene.fault_path
+    assert red is not None and tuple(int(c) for c in np.asarray(red.colors).reshape(-1, 3)[0]) == FAULT_PATH_COLOR
+    ends = np.asarray(red.points)[[0, -1], [0, 1]]
+    wps = task_to_world(np.asarray(wb.state.request.waypoints))
+    assert ends == pytest.approx(wps[2:4], abs=1e-4)
+    assert np.allclose(np.asarray(wb.scene.path.points)[:, 0], good.path[:-1], atol=1e-6)  # the good curve stays
+    count = wb.published
+    wb.drag_waypoint(3, task_to_world(request.waypoints)[3], "end")  # back where it was, over the side
+    assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT)
+    assert wb.fault is None and wb.view is not good and wb.scene.fault_path is None
+
+
+def test_a_swung_plan_poses_the_swing_and_draws_its_cylinders_in_the_swung_plane(make_workbench, lift_request, robot):
+    """A waypoint moved sideways (y) swings the machine: the swing's traces move, the excavator model and the
+    cylinders turn with it (the pins are the arm's, turned about the vertical by the swing angle)."""
+    from _app import plot_data
+
+    wb = make_workbench(fast(lift_request, jerk=False))
+    assert np.abs(plot_data(wb)["velocity"][1]).max() < 1e-9  # the lift does not swing
+    count = wb.published
+    x, _, z, _ = wb.state.request.waypoints[3]
+    wb.drag_waypoint(3, np.array([x, 0.5, z]), "end")  # the last waypoint 0.5 m to the left
+    assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT) and wb.fault is None
+    view = wb.view
+    theta = view.q[-1, 0]
+    assert theta == pytest.approx(np.arctan2(0.5, x), abs=1e-3)  # the swing ends facing the waypoint
+    assert np.abs(plot_data(wb)["velocity"][1]).max() > 0.01
+    assert view.tip[-1] == pytest.approx([x, 0.5, z], abs=2e-3)
+    drawn = _drawn_at(wb, view.duration)
+    pins = robot.hydraulics.pins(view.q[-1:, 1:])[0]  # (3, 2, 2) of (x, z) in the arm's plane
+    turned = np.stack([pins[..., 0] * np.cos(theta), pins[..., 0] * np.sin(theta), pins[..., 1]], axis=-1)
+    assert drawn == pytest.approx(turned, abs=1e-6) and np.abs(drawn[..., 1]).max() > 0.05
+    urdf = wb.scene.robot.viser_urdf
+    frame = urdf._joint_frames[[j.name for j in urdf._joint_map_values].index("swing_joint")]
+    turn = vtf.SO3(np.asarray(frame.wxyz)).as_matrix()  # the upper structure turned about z by the swing
+    assert turn == pytest.approx(vtf.SO3.from_z_radians(theta).as_matrix(), abs=1e-6)

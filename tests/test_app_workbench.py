@@ -159,3 +159,39 @@ def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_requ
     assert wb.wait_idle(TIMEOUT)
     before = wb.plots.updates
     assert wait_until(lambda: wb.plots.updates - before >= 2, TIMEOUT)
+
+
+def test_a_loading_cycle_is_shown_whole(make_workbench):
+    """truck-loading: the three legs' curves are drawn in their colours, one after the other; playback runs
+    over the joined clock (the cycle time) and the readout has the cycle's time, t/h and energy per tonne."""
+    from workbench.app.scene import LEG_COLORS
+    from workbench.scenario import load_scenario
+
+    wb = make_workbench(load_scenario("truck-loading").updated(grid=100))
+    view = wb.view
+    assert wb.fault is None and view is not None
+    cycle = view.outcome.cycle
+    assert cycle is not None and len(view.paths) == 3
+    for a, b in zip(view.paths[:-1], view.paths[1:]):
+        assert b[0] == pytest.approx(a[-1], abs=1e-6)  # each leg starts where the last one stopped
+    wps = task_to_world(np.asarray(wb.state.request.waypoints))
+    assert view.paths[1][0] == pytest.approx(wps[3], abs=1e-6) and view.paths[2][0] == pytest.approx(wps[4], abs=1e-6)
+    assert view.duration == pytest.approx(cycle.cycle_time_s) == pytest.approx(sum(cycle.leg_times_s))
+    assert view.t[-1] == pytest.approx(cycle.cycle_time_s, abs=0.031)  # each leg rounded up to its next sample
+    assert wb.clock.duration == pytest.approx(view.duration) and wb.panels.time.max == pytest.approx(round(view.duration, 2))
+    assert np.degrees(view.q[:, 0].max()) > 80.0  # it swings to the truck beside it
+    colors = np.asarray(wb.scene.path.colors).reshape(-1, 2, 3)
+    per_leg = [len(p) - 1 for p in view.paths]
+    assert len(colors) == sum(per_leg)
+    starts = np.cumsum([0, *per_leg[:-1]])
+    assert [tuple(int(c) for c in colors[s, 0]) for s in starts] == list(LEG_COLORS)
+    content = wb.panels.readout.content
+    assert f"Cycle: {cycle.cycle_time_s:.2f} s" in content and f"{cycle.tonnes_per_hour:.2f} t/h" in content
+    assert f"energy {cycle.energy_per_tonne:.3g} s/t" in content and "kJ/t" in content
+    assert duration_in(content) == pytest.approx(cycle.cycle_time_s, abs=0.006)
+    wb.seek(view.duration - 1.0)  # in the return leg: the pose of the joined clock
+    k = view.index_at(view.duration - 1.0)
+    assert wait_until(lambda: np.allclose(wb.scene.tip.position, view.tip[k], atol=1e-6), TIMEOUT)
+    wb.select_waypoint(3)
+    wb.remove_waypoint()  # the dump waypoint: refused, nothing changes
+    assert wb.state.request.dump_waypoint == 3 and len(wb.state.request.waypoints) == 8

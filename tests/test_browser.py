@@ -180,7 +180,7 @@ def test_four_plots_are_drawn(app, page):
         ["Joint velocity (rad/s)", "Joint acceleration (rad/s²)", "Joint jerk (rad/s³)", "Joint torque τ − g (N·m)"]
     )
     for c in charts:
-        assert c["points"] > 100 and c["series"] == 14
+        assert c["points"] > 100 and c["series"] == 18  # t, 4 + 4 joints (the swing first), 8 limits, cursor
         assert c["ymin"] is not None and c["ymax"] is not None and c["ymax"] > c["ymin"]
         assert c["xmax"] == pytest.approx(workbench.view.t[-1], abs=0.05)
         assert c["width"] > 200 and c["height"] > 80
@@ -226,10 +226,10 @@ def test_dragging_a_waypoint_replans(app, page):
         page.mouse.move(x0, y0 - 3 * i)
         time.sleep(0.04)
     page.mouse.up()
-    wait_for(lambda: workbench.state.request.waypoints[k][1] > start[1] + 0.05, what="the waypoint to move")
+    wait_for(lambda: workbench.state.request.waypoints[k][2] > start[2] + 0.05, what="the waypoint to move")
     assert workbench.wait_idle(WAIT_S)
     moved = workbench.state.request.waypoints[k]
-    assert moved[0] == pytest.approx(start[0], abs=1e-6)  # the x arrow was not touched
+    assert moved[:2] == pytest.approx(start[:2], abs=1e-6)  # the x and y arrows were not touched
     assert workbench.published > published
     assert workbench.fault is None and not workbench.view.preview
     assert workbench.view.outcome.request.waypoints[k] == pytest.approx(moved)  # the plan on screen is the new one
@@ -262,7 +262,7 @@ def test_export_downloads_a_valid_trajectory(app, page):
     assert doc["duration_s"] == pytest.approx(workbench.view.duration)
     assert doc["metrics"]["verified"] is True
     t, q = np.array(doc["t"]), np.array(doc["q"])
-    assert q.shape == (len(t), 3) and np.all(np.diff(t) > 0)
+    assert q.shape == (len(t), 4) and np.all(np.diff(t) > 0)  # the machine's joints: swing, boom, arm, bucket
     assert doc["request"]["waypoints"] == [list(w) for w in workbench.view.outcome.request.waypoints]
     shot(page, "export")
 
@@ -385,8 +385,8 @@ def test_the_cylinders_are_drawn_and_move_with_playback(app, page):
         t = share * view.duration
         workbench.seek(t)
         k = view.index_at(t)
-        expected = hydraulics.lengths(view.q[k][None, :])[0]
-        colors = [list(pressure_color(f)) for f in view.pressure_fraction[k]]
+        expected = hydraulics.lengths(view.q[k][None, 1:])[0]  # the arm's joints (after the swing)
+        colors = [list(pressure_color(f)) for f in view.pressure_fraction[k, 1:]]  # the cylinders (after the motor)
 
         def drawn():
             got = page.evaluate(CYLINDERS_JS, names)
