@@ -136,6 +136,7 @@ def main() -> None:
     print(f"{'backend':>8} {'refs':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
           f"{'status':>16} {'verified':>8} {'T cycle s':>9} {'t/h':>6} {'solves':>6}")
     medians: dict[tuple[str, str], float] = {}
+    succeeded: dict[str, bool] = {}
     stages: dict[tuple[str, str], dict[str, float]] = {}
     for backend in backends:
         runs: dict[str, list[tuple[float, Any, dict[str, float]]]] = {"cold": [], "warm": []}
@@ -148,9 +149,11 @@ def main() -> None:
                             for _, o, _ in done]) for k in range(3)]
             wall = median([w for w, _, _ in done])
             medians[backend, case] = wall
-            stages[backend, case] = {s: median([st.get(s, 0.0) for _, _, st in done]) for s in STAGES}
-            stages[backend, case]["total"] = wall
+            # The stages of the median run (medians per stage would not add up to a plan).
+            mid_wall, _, mid_stages = sorted(done, key=lambda run: run[0])[(len(done) - 1) // 2]
+            stages[backend, case] = {s: mid_stages.get(s, 0.0) for s in STAGES} | {"total": mid_wall}
             ok = all(o.ok for _, o, _ in done)
+            succeeded[backend] = succeeded.get(backend, True) and ok
             tph = out.cycle.tonnes_per_hour if out.cycle else float("nan")
             solves = out.solver.solves if out.solver else 0
             print(f"{backend:>8} {case:>4} {legs[0]:8.3f} {legs[1]:7.3f} {legs[2]:8.3f} {wall:8.3f} "
@@ -159,8 +162,13 @@ def main() -> None:
                 print(f"{'':>14}{out.message[:150]}")
     if "banded" in backends and "clarabel" in backends:
         for case in ("cold", "warm"):
-            print(f"banded/clarabel {case}: {medians['banded', case] / medians['clarabel', case]:.3f}")
-    print("\nwhere the time goes (s per cycle plan, medians; share of the median wall time)")
+            ratio = medians["banded", case] / medians["clarabel", case]
+            if all(succeeded.values()):
+                print(f"banded/clarabel {case}: {ratio:.3f}")
+            else:  # the time to a failure is no plan time
+                failed = ", ".join(b for b, ok in succeeded.items() if not ok)
+                print(f"banded/clarabel {case}: none ({failed} did not plan the cycle; {ratio:.3f} against its time to fail)")
+    print("\nwhere the time goes (s per cycle plan: the stages of the median run, and their share of it)")
     print(f"{'backend':>8} {'refs':>4} " + " ".join(f"{s:>18}" for s in (*STAGES, "other", "outside solver")))
     for (backend, case), st in stages.items():
         other = st["total"] - sum(st[s] for s in STAGES)

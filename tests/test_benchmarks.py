@@ -31,3 +31,13 @@ def test_bench_backends_prints_its_tables(extra):
         assert "banded/clarabel" in out and "banded/toppra" in out
     kernel_table = out[out.index("numpy vs the C kernel") :]
     assert "the C kernel is not built" in kernel_table or kernel_table.count(" 60  0.5 jerk") == 2
+
+
+def test_bench_cycle_prints_a_verified_cycle_cold_and_warm_and_where_the_time_goes():
+    out = run("bench_cycle.py", "--grid", "60", "--runs", "1", "--backends", "banded")
+    rows = [line.split() for line in out.splitlines() if line.strip().startswith("banded")]
+    plans, stages = rows[:2], rows[2:]
+    assert [row[1] for row in plans] == ["cold", "warm"]
+    assert all(row[6] == "ok" and row[7] == "True" for row in plans)  # status, verified
+    assert all(float(row[8]) > 0 for row in plans)  # the cycle time
+    assert [row[1] for row in stages] == ["cold", "warm"] and "outside solver" in out

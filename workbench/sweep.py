@@ -74,7 +74,8 @@ def run_job(job: Job) -> dict:
         "time_s": out.time_s,
         "energy": out.energy,
         "hydraulic_energy_j": out.energies.get("hydraulic_j", math.nan),
-        "binding": "; ".join(ver.binding(ratio_names(robot))) if ver else "",
+        # The plan's own model: the four-joint machine for (x, y, z, pitch) waypoints.
+        "binding": "; ".join(ver.binding(ratio_names(out.robot or robot))) if ver else "",
         "peak_velocity_ratio": float(ver.ratios["velocity"].max()) if ver else math.nan,
         "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()) if ver else math.nan,
         "peak_jerk_ratio": float(ver.ratios["jerk"].max()) if ver else math.nan,
@@ -256,15 +257,21 @@ def jerk_section(rows: list[dict], payloads) -> list[str]:
     lines = ["## Jerk limit (η₁ = 0.5 where swept): jerk-limited vs jerk-free vs one-pass", "",
              "| payload | method | T (s) | peak velocity | peak acceleration | peak jerk | verified |",
              "|---|---|---|---|---|---|---|"]
+    cycle = False
     for payload in payloads:
         for method in ("optimal", "jerk-free", "one-pass"):
             r = _find(rows, method, payload, 0.5)
             if r is None or not math.isfinite(r.get("peak_jerk_ratio", math.nan)):
                 continue
-            lines.append(f"| {payload:g} kg | {method} | {_fmt(r['time_s'])} | {100 * r['peak_velocity_ratio']:.0f} % | "
+            cycle |= bool(r.get("cycle"))
+            # A cycle whose leg did not verify has no cycle time (its time_s is that leg's).
+            duration = r.get("cycle_time_s", math.nan) if r.get("cycle") else r["time_s"]
+            lines.append(f"| {payload:g} kg | {method} | {_fmt(duration)} | {100 * r['peak_velocity_ratio']:.0f} % | "
                          f"{100 * r['peak_acceleration_ratio']:.0f} % | {100 * r['peak_jerk_ratio']:.0f} % | "
                          f"{'yes' if r['verified'] else 'no'} |")
-    lines += ["", "Peaks are fractions of each joint's limit, worst joint, measured on the 100 Hz samples.", ""]
+    lines += ["", "Peaks are fractions of each joint's limit, worst joint, measured on the 100 Hz samples."
+              + (" For a cycle, T is the cycle time, and a cycle one of whose legs did not verify has none (—): its "
+                 "peaks are that leg's." if cycle else ""), ""]
     return lines
 
 
@@ -315,9 +322,11 @@ def cycle_markdown(rows: list[dict], payloads, etas, gravity: str) -> str:
                          f"{'rises' if monotone else 'does not rise'} as η₁ grows (within 0.1 %).")
         best = _find(rows, "optimal", payload, max(etas))
         if m and m["verified"] and best and best["verified"]:
+            rates = (f" ({_fmt(best['tonnes_per_hour'], 2)} against {_fmt(m['tonnes_per_hour'], 2)} t/h)"
+                     if payload > 0 else "")
             notes.append(f"- {payload:g} kg, η₁ = {max(etas):g}: the planned cycle takes "
                          f"{100 * (1 - best['cycle_time_s'] / m['cycle_time_s']):.0f} % less time than the manual "
-                         f"operator's ({_fmt(best['tonnes_per_hour'], 2)} against {_fmt(m['tonnes_per_hour'], 2)} t/h).")
+                         f"operator's{rates}.")
     lines += ["", "## Notes", "", *notes, ""]
     lines += jerk_section(rows, payloads)
     return "\n".join(lines)

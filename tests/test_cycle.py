@@ -1,0 +1,147 @@
+"""The loading cycle (workbench/planner/cycle.py) on the built-in ``truck-loading``: both back ends
+plan it verified and agree, its metrics add up, the legs join at rest, the joined verification is a
+fresh one of the joined samples, the trade-off over η₁ is monotone, and bad cycles are refused by name.
+
+Grid 100 (the legs' plans are the pipeline's as at any grid; the Clarabel plan costs ~10 s)."""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+import numpy as np
+import pytest
+from _core import robot
+
+from workbench.planner.pipeline import PlanOutcome, PlanStatus, plan
+from workbench.scenario import load_scenario
+from workbench.verify import HydraulicLimits, verify
+
+GRID = 100
+SLACK = 1e-3  # the convex loop stops when the cost settles to 0.1 %
+
+
+def truck_loading(**changes):
+    return load_scenario("truck-loading").updated(grid=GRID, **changes)
+
+
+@functools.lru_cache(maxsize=None)
+def cycle(backend: str = "banded", eta: float = 0.5) -> PlanOutcome:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # cvxpy's "solution may be inaccurate": the status says it
+        return plan(truck_loading(eta=eta), robot(), backend=backend)
+
+
+def test_both_back_ends_plan_the_cycle_verified_and_agree():
+    banded, clarabel = cycle("banded"), cycle("clarabel")
+    for out in (banded, clarabel):
+        assert out.ok and out.verification.passed, out.message
+        assert len(out.legs) == 3 and all(leg.ok for leg in out.legs)
+        assert out.solver.backend == out.legs[0].solver.backend  # no silent fallback to the other back end
+    assert banded.solver.backend == "banded" and clarabel.solver.backend == "clarabel"
+    assert banded.cycle.cycle_time_s == pytest.approx(clarabel.cycle.cycle_time_s, rel=5e-3)
+    for a, b in zip(banded.cycle.leg_times_s, clarabel.cycle.leg_times_s):
+        assert a == pytest.approx(b, rel=5e-3)
+
+
+def test_cycle_metrics_add_up():
+    out = cycle()
+    metrics, request = out.cycle, out.request
+    legs = out.legs
+    assert metrics.leg_times_s == tuple(leg.time_s for leg in legs)
+    assert metrics.cycle_time_s == pytest.approx(sum(leg.time_s for leg in legs), rel=1e-12)
+    assert out.time_s == pytest.approx(metrics.cycle_time_s, rel=1e-12)
+    assert metrics.payload_kg == request.payload_kg == 70.0
+    assert metrics.tonnes_per_hour == pytest.approx(request.payload_kg * 3.6 / metrics.cycle_time_s, rel=1e-12)
+    assert out.energy == pytest.approx(sum(leg.energy for leg in legs), rel=1e-12)
+    assert metrics.energy_per_tonne == pytest.approx(out.energy / (request.payload_kg / 1000), rel=1e-12)
+    pump_kj = sum(leg.energies["hydraulic_j"] for leg in legs) / 1e3
+    assert metrics.pump_energy_kj_per_tonne == pytest.approx(pump_kj / (request.payload_kg / 1000), rel=1e-12)
+    # The legs carry the load as the cycle says: loaded leg and dump with it, the return empty.
+    assert [leg.request.payload_kg for leg in legs] == [70.0, 70.0, 0.0]
+    assert out.samples.t[-1] == pytest.approx(sum(leg.samples.t[-1] for leg in legs), abs=1e-9)
+
+
+def leg_slices(out: PlanOutcome) -> list[slice]:
+    """Each leg's samples within the joined ones (a leg's first sample is the previous leg's last)."""
+    ends = np.cumsum([len(leg.samples.t) - 1 for leg in out.legs])
+    return [slice(0 if k == 0 else int(ends[k - 1]), int(ends[k]) + 1) for k in range(len(ends))]
+
+
+def test_the_legs_join_at_rest_in_the_same_pose_on_one_clock():
+    out = cycle()
+    sm = out.samples
+    assert np.allclose(np.diff(sm.t), 1 / sm.rate_hz, atol=1e-9)  # one uniform clock
+    for k, part in enumerate(leg_slices(out)):
+        leg = out.legs[k].samples
+        first = 0 if k == 0 else 1  # a later leg's first sample is the previous one's last
+        for kind in ("q", "qd", "qdd", "qddd", "tau"):
+            assert np.array_equal(getattr(sm, kind)[part][first:], getattr(leg, kind)[first:]), (k, kind)
+    limits = out.limits
+    for before, after in zip(out.legs, out.legs[1:]):
+        a, b = before.samples, after.samples
+        assert np.allclose(a.q[-1], b.q[0], atol=1e-9)  # the same pose
+        # At rest: velocity and acceleration a small share of their limits at both ends.
+        for end in (a, b):
+            k = -1 if end is a else 0
+            assert np.all(np.abs(end.qd[k]) <= 1e-3 * limits.velocity), end.qd[k]
+            assert np.all(np.abs(end.qdd[k]) <= 1e-2 * limits.acceleration), end.qdd[k]
+
+
+def test_the_joined_verification_is_a_fresh_verification_of_the_joined_samples():
+    out = cycle()
+    machine, sm = out.robot, out.samples
+    hydraulics = HydraulicLimits(machine.pump_circuit, out.power_w)
+
+    def fresh(q, payload):
+        return verify(machine, out.limits, sm.t[: len(q)], q, payload, "included", hydraulics=hydraulics)
+
+    # Kinematic limits over the whole joined clock (its junctions included) …
+    whole = fresh(sm.q, out.request.payload_kg)
+    # … and the load-dependent ones leg by leg, each with the load it carries (the return is empty).
+    parts = [fresh(sm.q[part], leg.request.payload_kg) for part, leg in zip(leg_slices(out), out.legs)]
+    joined = out.verification
+    assert set(joined.ratios) == set(whole.ratios) >= {"velocity", "acceleration", "jerk", "effort", "pressure",
+                                                       "pump_flow", "pump_power"}
+    for kind in ("velocity", "acceleration", "jerk", "pump_flow"):
+        assert np.allclose(joined.ratios[kind], whole.ratios[kind], rtol=0, atol=1e-6), kind
+    for kind in joined.ratios:
+        worst = np.max([p.ratios[kind] for p in parts], axis=0)
+        assert np.allclose(joined.ratios[kind], worst, rtol=0, atol=1e-6), kind
+    assert joined.passed and whole.violations == [] and all(p.passed for p in parts)
+    # The return leg planned empty: verified with the load, its torques would be higher (the check is not blind).
+    assert parts[2].ratios["effort"].max() < fresh(sm.q[leg_slices(out)[2]], 70.0).ratios["effort"].max()
+
+
+def test_a_lower_eta_lengthens_the_cycle_and_lowers_its_energy():
+    etas = (0.25, 0.5, 0.75, 1.0)
+    outs = [cycle(eta=eta) for eta in etas]
+    assert all(out.ok for out in outs), [out.message for out in outs]
+    times = [out.cycle.cycle_time_s for out in outs]
+    energies = [out.energy for out in outs]
+    for lo, hi in zip(range(len(etas)), range(1, len(etas))):  # η₁ ascending: T falls, E rises
+        assert times[hi] <= times[lo] * (1 + SLACK), times
+        assert energies[hi] >= energies[lo] * (1 - SLACK), energies
+    assert times[0] > times[-1] * 1.05 and energies[0] < energies[-1] * 0.7  # and it trades visibly
+    assert [out.cycle.tonnes_per_hour for out in outs] == sorted(out.cycle.tonnes_per_hour for out in outs)
+
+
+def test_a_payload_the_arm_cannot_hold_is_refused_naming_the_loaded_leg():
+    out = plan(truck_loading(payload_kg=400.0), robot())
+    assert out.status is PlanStatus.INFEASIBLE and out.cycle is None
+    assert out.message.startswith("loaded leg (waypoints 1–4): payload 400 kg is too heavy"), out.message
+    assert len(out.legs) == 1  # the return leg, empty, is not what fails: nothing after the loaded leg is planned
+
+
+@pytest.mark.parametrize("dump", [0, 6, -1, 2.5, "3"])
+def test_a_bad_dump_waypoint_is_refused_by_name(dump):
+    out = plan(truck_loading(dump_waypoint=dump), robot())
+    assert out.status is PlanStatus.INVALID_INPUT and out.status.exit_code == 2
+    assert out.message.startswith("dump_waypoint:"), out.message
+    assert out.legs == () and out.samples is None
+
+
+def test_a_cycle_without_room_for_a_return_is_refused_by_name():
+    wps = load_scenario("truck-loading").waypoints
+    out = plan(truck_loading(waypoints=wps[:5], dump_waypoint=3), robot())  # the dump's end is the last waypoint
+    assert out.status is PlanStatus.INVALID_INPUT and out.message.startswith("dump_waypoint:"), out.message
