@@ -207,7 +207,7 @@ def test_replay_with_too_many_frames_is_refused_before_rendering(monkeypatch):
     from workbench.request import RequestError
     from workbench.work_bounds import MAX_REPLAY_FRAMES
 
-    outcome = SimpleNamespace(trajectory=SimpleNamespace(duration=MAX_REPLAY_FRAMES / 100.0), message="")
+    outcome = SimpleNamespace(samples=(), time_s=MAX_REPLAY_FRAMES / 100.0, message="")
     with pytest.raises(RequestError, match="frames"):
         replay.check_replay(outcome, 120.0)
     replay.check_replay(outcome, 1.0)
