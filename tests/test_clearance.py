@@ -209,3 +209,21 @@ def test_truck_loading_is_clear_and_a_low_return_through_the_trucks_side_is_refu
     assert out.message.startswith("return leg (waypoints 5–7): segment 5 (waypoint 5 → 6): the bucket passes into "
                                   "the truck's left side")
     assert -0.1 < float(out.message.split("clearance ")[1].split(" m")[0]) < 0
+
+
+def test_a_path_is_checked_once_however_often_its_timing_is_replanned(robot, monkeypatch):
+    """Payload and η₁ move the timing, not the path: the pipeline's cache measures the lift-to-truck path
+    once; a moved waypoint or another scene is measured afresh."""
+    from workbench.planner import pipeline
+
+    monkeypatch.setattr(pipeline, "CLEARANCES", clearance.ClearanceCache())
+    calls = []
+    measure = clearance.clearance_of_configurations
+    monkeypatch.setattr(clearance, "clearance_of_configurations", lambda *a, **k: calls.append(1) or measure(*a, **k))
+    request = load_scenario("lift-to-truck").updated(grid=100)
+    for changed in (request, request.updated(eta=0.8), request.updated(payload_kg=20.0)):
+        assert plan(changed, robot).ok
+    assert len(calls) == 1
+    moved = request.waypoints[:-1] + ((1.68, 1.3, -2.2),)
+    assert plan(request.updated(waypoints=moved), robot).ok and len(calls) == 2
+    assert plan(request.updated(scene=Scene()), robot).ok and len(calls) == 3

@@ -17,7 +17,7 @@ import numpy as np
 
 from workbench.request import PlanRequest, RequestError
 from workbench.hydraulics import HydraulicState, PumpCircuit, hydraulic_state
-from workbench.clearance import path_clearance
+from workbench.clearance import ClearanceCache
 from workbench.path import JointPath, PathError, joint_path
 from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, scp
 from workbench.planner.objective import (
@@ -39,6 +39,7 @@ if TYPE_CHECKING:
 
 MAX_WARM_CHAIN = 16  # warm-started plans in a row (WarmPlanner) before one from scratch
 REFERENCES = ReferenceCache()
+CLEARANCES = ClearanceCache()
 
 class PlanStatus(enum.Enum):
     """How a plan ended; ``exit_code`` is what ``workbench plan`` returns."""
@@ -310,7 +311,8 @@ def _plan_with(
     except PathError as exc:
         return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment,
                            robot=robot)
-    clearance = path_clearance(robot, request.scene, path)  # the path, not its timing, meets the obstacles
+    # The path, not its timing, meets the obstacles: one check per path, however often it is replanned.
+    clearance = CLEARANCES.get(robot, request.scene, request.waypoints, path)
     if not clearance.ok:
         return PlanOutcome(PlanStatus.UNREACHABLE, clearance.message, request, limits, path, segment=clearance.segment,
                            robot=robot)
