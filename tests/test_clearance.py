@@ -203,6 +203,10 @@ def test_truck_loading_is_clear_and_a_low_return_through_the_trucks_side_is_refu
     for leg in cycle_legs(request):
         report = path_clearance(machine, request.scene, joint_path(machine, np.array(leg.waypoints)))
         assert report.ok and report.least >= request.scene.margin_m
+    out = plan(request.updated(grid=100), robot)
+    assert out.ok, out.message
+    on_samples = clearance_of_configurations(machine, request.scene, out.samples.q, np.zeros(len(out.samples.q), int))
+    assert on_samples.ok and on_samples.least >= request.scene.margin_m  # the timed motion, not just its path
     low = request.updated(waypoints=request.waypoints[:5] + ((0.5, 1.4, 0.2, -1.4), (1.45, 0.0, -1.05, -1.6)), grid=100)
     out = plan(low, robot)
     assert out.status is PlanStatus.UNREACHABLE and out.segment == 4
