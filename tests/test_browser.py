@@ -26,7 +26,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from viser import transforms as tf
+from _app import close_notices, project, scene_canvas
 
 from workbench.app.server import start_workbench
 from workbench.scenario import load_scenario
@@ -74,15 +74,6 @@ def client_of(server):
     return next(iter(server.get_clients().values()))
 
 
-def close_notices(page) -> None:
-    """Close the notifications (the "software WebGL" notice and ours) so they do not cover things.
-
-    Clicked from a page script: while the software-rendering notice is up, SwiftShader draws about
-    one frame a second and Playwright's own clicks time out (see workbench/snapshot.py).
-    """
-    page.evaluate("document.querySelectorAll('button.mantine-Notification-closeButton').forEach((b) => b.click())")
-
-
 def shot(page, name: str) -> None:
     page.screenshot(path=str(ARTIFACTS / f"browser_{name}.png"))
 
@@ -97,26 +88,6 @@ def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> Non
     while not predicate():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         time.sleep(0.1)
-
-
-def scene_canvas(page):
-    """The three.js canvas: the largest canvas on the page (the others are uPlot's)."""
-    canvases = page.locator("canvas").all()
-
-    def area(canvas) -> float:
-        box = canvas.bounding_box()
-        return box["width"] * box["height"] if box else 0.0
-
-    return max(canvases, key=area)
-
-
-def project(client, point, box) -> tuple[float, float]:
-    """Page pixel of a world point, from the client's camera (OpenCV convention, vertical fov)."""
-    cam = client.camera
-    rot = tf.SO3(np.asarray(cam.wxyz)).as_matrix()
-    p = rot.T @ (np.asarray(point, float) - np.asarray(cam.position))
-    f = (box["height"] / 2) / np.tan(cam.fov / 2)
-    return box["x"] + box["width"] / 2 + f * p[0] / p[2], box["y"] + box["height"] / 2 + f * p[1] / p[2]
 
 
 def test_page_connects_and_shows_the_first_plan(app, page):

@@ -33,6 +33,8 @@ LEG_COLORS = ((20, 110, 230), (240, 140, 0), (30, 160, 90))
 """A loading cycle's curve per leg: loaded (blue, the single motion's colour), dump (orange), return (green)."""
 FAULT_PATH_COLOR = (230, 30, 40)
 """The segment of the path a refused plan names (the last good plan's curve stays as it was)."""
+FAULT_PATH_PX = 7.0
+"""Its width on screen (px): seen from afar too, and wider than the curve and the gizmos' arrows around it."""
 TIP_COLOR = (220, 20, 60)
 GHOST_START = (0.30, 0.55, 1.00, 0.22)
 GHOST_END = (1.00, 0.45, 0.15, 0.22)
@@ -406,7 +408,7 @@ class SceneView:
             if self.fault_path is not None:
                 self.fault_path.remove()
             self.fault_path = self.server.scene.add_line_segments(
-                "/fault_segment", segments, colors=FAULT_PATH_COLOR, thickness=0.035
+                "/fault_segment", segments, colors=FAULT_PATH_COLOR, thickness=FAULT_PATH_PX, thickness_units="screen"
             )
 
     def set_frame(

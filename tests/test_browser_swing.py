@@ -1,0 +1,212 @@
+"""The workbench in 3D, driven in a real headless browser (Debian chromium through Playwright).
+
+The loaded leg of ``truck-loading`` (dig in the trench in front, lift while swinging 90° to the
+truck beside the machine) as one motion: the truck and the ground are drawn, a waypoint dragged
+sideways (its gizmo's y arrow) changes the swing's trace in the plots, and a waypoint moved into
+the truck's side is refused with the clearance message while the last good plan stays on screen.
+
+One server and one page for the module; the tests run in order and save screenshots to ``artifacts/``.
+Run only these: ``pytest -m browser``.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.browser
+
+playwright_sync = pytest.importorskip("playwright.sync_api")
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+if CHROMIUM is None:
+    pytest.skip("no chromium on PATH", allow_module_level=True)
+
+from _app import close_notices, project, scene_canvas  # noqa: E402
+
+from workbench.app.server import start_workbench  # noqa: E402
+from workbench.app.view import task_to_world  # noqa: E402
+from workbench.scenario import load_scenario  # noqa: E402
+from workbench.snapshot import LAUNCH_ARGS  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+ARTIFACTS = ROOT / "artifacts"
+VIEWPORT = {"width": 1366, "height": 820}
+WAIT_S = 90.0
+DURATION = re.compile(r"Duration: (\d+\.\d+) s")
+GIZMO_SCALE = 0.32
+"""The waypoint gizmos' scale (workbench/app/scene.py): their arrows are about this long (m)."""
+SIDEWAYS = 2
+"""The waypoint dragged sideways: the third, (1.1, 0.9, 0.9) m, halfway round to the truck."""
+
+
+@pytest.fixture(scope="module")
+def app():
+    cycle = load_scenario("truck-loading")
+    request = cycle.updated(waypoints=cycle.waypoints[:4], dump_waypoint=None, grid=200)  # the loaded leg alone
+    server, workbench = start_workbench(request, port=0, analysis=False)
+    assert workbench.wait_published(1, WAIT_S) and workbench.wait_idle(WAIT_S)
+    assert workbench.fault is None, workbench.fault
+    yield server, workbench
+    workbench.close()
+    server.stop()
+
+
+@pytest.fixture(scope="module")
+def page(app):
+    server, _ = app
+    ARTIFACTS.mkdir(exist_ok=True)
+    with playwright_sync.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=list(LAUNCH_ARGS))
+        context = browser.new_context(viewport=VIEWPORT)
+        page = context.new_page()
+        page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
+        page.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
+        page.get_by_text("Connecting").wait_for(state="hidden", timeout=WAIT_S * 1000)
+        yield page
+        context.close()
+        browser.close()
+
+
+def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.1)
+
+
+def client_of(server):
+    wait_for(lambda: bool(server.get_clients()), what="the page to connect")
+    return next(iter(server.get_clients().values()))
+
+
+def duration_text(page) -> float:
+    return float(DURATION.search(page.get_by_text(DURATION).first.inner_text()).group(1))
+
+
+def shot(page, name: str) -> None:
+    page.screenshot(path=str(ARTIFACTS / f"browser_swing_{name}.png"))
+
+
+NODES_JS = """(names) => {  // position: in the parent node's frame (base_link's for these)
+    const refs = window.__viserMutable.nodeRefFromName, tree = window.__viserSceneTree.getState();
+    return names.map((name) => {
+        const obj = refs[name], node = tree[name];
+        if (!obj || !node) return null;
+        let shown = true;
+        for (let o = obj; o; o = o.parent) shown = shown && o.visible;
+        return {position: obj.position.toArray(), shown, props: node.message.props};
+    });
+}"""
+
+SWING_TRACE_JS = """() => {
+    const charts = Object.values((window.__viserTestpoints || {}).uplots || {}).map(({chart}) => chart);
+    const chart = charts.find((c) => c.root.querySelector('.u-title')?.textContent === 'Joint velocity (rad/s)');
+    return chart ? [Array.from(chart.data[0]), Array.from(chart.data[1])] : null;
+}"""
+"""Time and the swing's velocity (the first joint trace) as the page's velocity plot holds them."""
+
+
+def swing_trace(page) -> tuple[np.ndarray, np.ndarray] | None:
+    got = page.evaluate(SWING_TRACE_JS)
+    return None if got is None else (np.array(got[0], float), np.array(got[1], float))
+
+
+def test_the_truck_and_the_ground_are_drawn(app, page):
+    """Every box of the work site (the truck's bed, sides, walls and cab, the dig area) and the ground grid are
+    in the page's 3D scene, shown, where the scenario puts them and of their size."""
+    server, workbench = app
+    client_of(server)
+    close_notices(page)
+    scene = workbench.state.request.scene
+    boxes = [b for b in scene.boxes() if b.drawn]
+    names = ["/ground", "/worksite/dig_area", *(f"/worksite/{b.group}_{k}" for k, b in enumerate(boxes))]
+
+    def drawn():
+        got = page.evaluate(NODES_JS, names)
+        return got if all(g is not None for g in got) else None
+
+    wait_for(lambda: drawn() is not None, what="the work site in the page")
+    ground, dig, *trucks = drawn()
+    assert ground["shown"] and ground["props"]["plane"] == "xy" and ground["props"]["width"] > 10.0
+    assert dig["shown"] and dig["position"][:2] == pytest.approx([1.25, 0.0], abs=1e-6)
+    assert len(trucks) == len(boxes) >= 5 and {b.group for b in boxes} == {"truck"}
+    for node, box in zip(trucks, boxes):
+        assert node["shown"] and node["position"] == pytest.approx(box.center, abs=1e-5)
+        assert node["props"]["dimensions"] == pytest.approx(box.size, abs=1e-6)
+    shot(page, "worksite")
+
+
+def test_dragging_a_waypoint_sideways_changes_the_swing_trace(app, page):
+    """A mouse drag on the gizmo's y arrow moves the waypoint in y only; the page's swing velocity trace is then
+    the new plan's (and still integrates to the 90° swing from the trench to the truck)."""
+    server, workbench = app
+    client = client_of(server)
+    close_notices(page)
+    wait_for(lambda: swing_trace(page) is not None and len(swing_trace(page)[0]) > 100, what="the swing trace")
+    before = swing_trace(page)
+    start = np.array(workbench.state.request.waypoints[SIDEWAYS])
+    box = scene_canvas(page).bounding_box()
+    centre = task_to_world(start)[0]
+    grip = np.array(project(client, centre + np.array([0.0, 0.6 * GIZMO_SCALE, 0.0]), box))  # on the y arrow
+    ahead = np.array(project(client, centre + np.array([0.0, 1.0 * GIZMO_SCALE, 0.0]), box))
+    step = (ahead - grip) * (0.25 / (0.4 * GIZMO_SCALE)) / 10  # 10 steps of the pixels for 2.5 cm along +y
+    published = workbench.published
+    page.mouse.move(*grip)
+    page.mouse.down()
+    for i in range(1, 11):
+        page.mouse.move(*(grip + i * step))
+        time.sleep(0.04)
+    page.mouse.up()
+    wait_for(lambda: workbench.state.request.waypoints[SIDEWAYS][1] > start[1] + 0.05, what="the waypoint to move in y")
+    assert workbench.wait_idle(WAIT_S)
+    moved = np.array(workbench.state.request.waypoints[SIDEWAYS])
+    assert moved[[0, 2, 3]] == pytest.approx(start[[0, 2, 3]], abs=1e-6)  # x, z and pitch untouched
+    assert workbench.published > published and workbench.fault is None and not workbench.view.preview
+    view = workbench.view
+    assert view.outcome.request.waypoints[SIDEWAYS] == pytest.approx(tuple(moved))
+    server_trace = np.array(workbench.plots.handles["velocity"].data[1], float)
+
+    def shows_the_new_plan() -> bool:
+        got = swing_trace(page)
+        return got is not None and len(got[1]) == len(server_trace) and np.allclose(got[1], server_trace, atol=1e-6)
+
+    wait_for(shows_the_new_plan, what="the page's swing trace to be the new plan's")
+    t, omega = swing_trace(page)
+    n = min(len(omega), len(before[1]))
+    assert np.abs(omega[:n] - before[1][:n]).max() > 0.01 or len(omega) != len(before[1])  # the trace changed
+    swing = np.trapezoid(omega, t)  # ∫ω dt: the swing from the first waypoint to the last
+    assert swing == pytest.approx(view.q[-1, 0] - view.q[0, 0], rel=0.03) and np.degrees(swing) > 80.0
+    wait_for(lambda: duration_text(page) == pytest.approx(view.duration, abs=0.006), what="the readout")
+    shot(page, "drag_sideways")
+
+
+def test_a_waypoint_in_the_trucks_side_shows_the_clearance_message_and_keeps_the_plan(app, page):
+    """The last waypoint released inside the truck's near side: the tab is told the segment and the obstacle,
+    the refused segment is drawn in red, and the plan on screen (and its duration readout) stay."""
+    server, workbench = app
+    client = client_of(server)
+    close_notices(page)
+    good = workbench.view
+    shown = duration_text(page)
+    assert shown == pytest.approx(good.duration, abs=0.006)
+    last = len(workbench.state.request.waypoints) - 1
+    workbench.drag_waypoint(last, np.array([0.0, 1.87, 0.75]), "start", client)  # what a gizmo drag sends
+    workbench.drag_waypoint(last, np.array([0.0, 1.87, 0.75]), "end", client)  # released in the wall
+    assert workbench.wait_idle(WAIT_S)
+    fault = workbench.fault
+    assert fault is not None and "truck's left side" in fault.message and workbench.view is good
+    page.get_by_text("No plan: unreachable").first.wait_for(timeout=WAIT_S * 1000)
+    page.get_by_text("the bucket passes into the truck's left side").first.wait_for(timeout=WAIT_S * 1000)
+    red = page.evaluate(NODES_JS, ["/fault_segment", "/planned_path"])
+    wait_for(lambda: (got := page.evaluate(NODES_JS, ["/fault_segment"])[0]) is not None and got["shown"],
+             what="the red segment")
+    assert red[1] is not None and red[1]["shown"]  # the good plan's curve is still drawn
+    assert duration_text(page) == shown  # the last good plan's readout, unchanged
+    assert np.array(page.evaluate(SWING_TRACE_JS)[1]) == pytest.approx(
+        np.array(workbench.plots.handles["velocity"].data[1], float), abs=1e-6)  # and its plots
+    shot(page, "clearance")
