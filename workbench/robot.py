@@ -15,6 +15,7 @@ the cylinders and pump from ``hydraulics.yaml`` next to the URDF, when it exists
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
@@ -243,6 +244,10 @@ def planar_arm_of(machine: RobotModel) -> RobotModel:
     """
     if not has_swing(machine):
         raise ValueError(f"not a machine with a swing: joints {machine.joint_names}")
+    return _derived(_PLANAR_ARMS, machine, _planar_arm)
+
+
+def _planar_arm(machine: RobotModel) -> RobotModel:
     boom = machine.links[1]
     origin = np.eye(4)
     origin[:3, :3], origin[:3, 3] = boom.origin_rotation, boom.origin_translation
@@ -261,6 +266,10 @@ def machine_of(robot: RobotModel) -> RobotModel:
     """
     if has_swing(robot):
         return robot
+    return _derived(_MACHINES, robot, _machine)
+
+
+def _machine(robot: RobotModel) -> RobotModel:
     machine = _machine_at(robot.urdf_path)
     limits = JointLimits(**{f.name: np.concatenate([getattr(machine.limits, f.name)[:1], getattr(robot.limits, f.name)])
                             for f in fields(JointLimits)})
@@ -270,6 +279,25 @@ def machine_of(robot: RobotModel) -> RobotModel:
 @functools.lru_cache(maxsize=4)
 def _machine_at(urdf_path: Path) -> RobotModel:
     return load_machine(urdf_path)
+
+
+# id(model) → (model, the model derived from it). The same derived object every time, so what is cached
+# per robot downstream (the objective's references, the planar reduction) is found again; each entry holds
+# its model, so the id is not reused meanwhile.
+_MACHINES: dict[int, tuple[RobotModel, RobotModel]] = {}
+_PLANAR_ARMS: dict[int, tuple[RobotModel, RobotModel]] = {}
+
+
+def _derived(cache: dict[int, tuple[RobotModel, RobotModel]], model: RobotModel,
+             build: Callable[[RobotModel], RobotModel]) -> RobotModel:
+    entry = cache.get(id(model))
+    if entry is not None and entry[0] is model:
+        return entry[1]
+    derived = build(model)
+    if len(cache) > 16:  # a handful of robots per process; never grow without bound
+        cache.clear()
+    cache[id(model)] = (model, derived)
+    return derived
 
 
 def _load_chain(urdf_path: Path, joint_names: tuple[str, ...], joint_limits_path: str | Path | None) -> RobotModel:

@@ -104,7 +104,7 @@ class PlanOutcome:
         power_w: the available pump power the plan respects (W), or None.
         warm_started: the convex loop started from another plan's profile (``warm`` in :func:`plan`).
         robot: the model it was planned on (the machine with its swing for ``(x, y, z, pitch)`` waypoints).
-        legs: a loading cycle's (loaded, return) outcomes (:mod:`workbench.planner.cycle`), else empty.
+        legs: a loading cycle's (loaded, dump, return) outcomes (:mod:`workbench.planner.cycle`), else empty.
         cycle: a loading cycle's metrics, else None.
     """
 
