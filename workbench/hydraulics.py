@@ -217,8 +217,14 @@ class HydraulicModel:
 
     def moment_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Moment arms r_i = dL_i/dq_i (K, 3) in m/rad for q (K, 3) rad; L_i depends on q_i only."""
+        return self.geometry(q)[1]
+
+    def geometry(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
+        """:meth:`lengths`, :meth:`moment_arms` and :meth:`flow_arms` (each (K, 3)) from one pass over the pins."""
         vec, dvec = self._vectors(q)
-        return np.sum(vec * dvec, axis=-1) / np.linalg.norm(vec, axis=-1)
+        length = np.linalg.norm(vec, axis=-1)
+        arms = np.sum(vec * dvec, axis=-1) / length
+        return length, arms, arms
 
     def pins(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Pin positions for drawing: (K, 3, 2, 2) = per cylinder, its (base, rod end) pins'
@@ -391,6 +397,10 @@ class PumpCircuit(Protocol):
 
     def flow_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 
+    def geometry(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
+        """(lengths, moment arms, flow arms), each (K, n), in one pass."""
+        ...
+
 
 @dataclass(frozen=True)
 class HydraulicState:
@@ -430,9 +440,9 @@ def hydraulic_state(model: PumpCircuit, q: npt.ArrayLike, qd: npt.ArrayLike, tau
     q, qd, tau = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, tau))
     if qd.shape != q.shape or tau.shape != q.shape:
         raise ValueError(f"q, qd and tau must have the same shape, got {q.shape}, {qd.shape}, {tau.shape}")
-    length = model.lengths(q)
-    speed = model.flow_arms(q) * qd
-    force = tau / model.moment_arms(q)
+    length, arms, flow_arms = model.geometry(q)
+    speed = flow_arms * qd
+    force = tau / arms
     cap_area, rod_area = model.cap_areas, model.rod_areas
     cap_pressure = np.where(force >= 0, force / cap_area, 0.0)
     rod_pressure = np.where(force < 0, -force / rod_area, 0.0)

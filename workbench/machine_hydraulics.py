@@ -68,15 +68,31 @@ class MachineHydraulics:
     def moment_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(K, 4): the motor's torque per pascal over its area, D·i·η_m/(2π) (m³/rad), then dL/dq (m/rad)."""
         q = _machine_q(q)
-        motor = np.full((len(q), 1), self.motor.torque_per_pa / MOTOR_AREA_M2)
-        return np.concatenate([motor, self.arm.moment_arms(q[:, 1:])], axis=1)
+        return np.concatenate([np.full((len(q), 1), self._torque_arm), self.arm.moment_arms(q[:, 1:])], axis=1)
 
     def flow_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """(K, 4): the motor's oil per radian over its area, D·i/(2π·η_v), then the cylinders' dL/dq."""
         q = _machine_q(q)
-        per_radian = self.motor.displacement_m3 * self.motor.gear_ratio / (2 * math.pi * self.motor.volumetric_efficiency)
-        motor = np.full((len(q), 1), per_radian / MOTOR_AREA_M2)
-        return np.concatenate([motor, self.arm.flow_arms(q[:, 1:])], axis=1)
+        return np.concatenate([np.full((len(q), 1), self._flow_arm), self.arm.flow_arms(q[:, 1:])], axis=1)
+
+
+    def geometry(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
+        """:meth:`lengths`, :meth:`moment_arms` and :meth:`flow_arms` (each (K, 4)) from one pass over the pins."""
+        q = _machine_q(q)
+        length, arms, flow = self.arm.geometry(q[:, 1:])
+        motor = np.ones((len(q), 1))
+        return (np.concatenate([q[:, :1], length], axis=1),
+                np.concatenate([motor * self._torque_arm, arms], axis=1),
+                np.concatenate([motor * self._flow_arm, flow], axis=1))
+
+    @property
+    def _torque_arm(self) -> float:
+        return self.motor.torque_per_pa / MOTOR_AREA_M2
+
+    @property
+    def _flow_arm(self) -> float:
+        m = self.motor
+        return m.displacement_m3 * m.gear_ratio / (2 * math.pi * m.volumetric_efficiency) / MOTOR_AREA_M2
 
 
 def _machine_q(q: npt.ArrayLike) -> npt.NDArray[np.float64]:
