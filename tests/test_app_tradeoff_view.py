@@ -68,3 +68,39 @@ def test_chart_columns_hold_each_payloads_points_and_ring_the_plan():
         data = chart_arrays(fronts, "energy")
         assert len(data[0]) == 2 and not any(np.isfinite(c).any() for c in data[1:])
     assert "too heavy" in front_table(fronts_of(failed))
+
+
+def cycle_front(payload_kg: float) -> Front:
+    """A loading cycle's front: the cycle time falls and the energy per tonne rises with η₁ (none at 0 kg)."""
+    request = REQUEST.updated(waypoints=((1, 0, 0, 0), (1.1, 0, 0, 0), (1.2, 0, 0, 0), (1.3, 0, 0, 0)),
+                              dump_waypoint=1, payload_kg=payload_kg)
+    tonnes = payload_kg / 1000
+
+    def point(e: float) -> FrontPoint:
+        cycle = 30 - 6 * e + payload_kg / 100
+        return FrontPoint(e, cycle, 1 + e, "ok", verified=True, cycle_time_s=cycle, leg_times_s=(cycle / 2, 2, cycle / 2 - 2),
+                          tonnes_per_hour=tonnes * 3600 / cycle, energy_per_tonne=(1 + e) / tonnes if tonnes else None)
+
+    return Front(request, FRONT_ETAS, tuple(point(e) for e in FRONT_ETAS))
+
+
+def test_a_cycles_fronts_are_cycle_time_against_energy_per_tonne_with_tonnes_per_hour():
+    from workbench.app.tradeoff_view import titles
+
+    fronts = fronts_of(cycle_front(0.0), cycle_front(70.0), cycle_front(150.0))
+    assert titles(fronts)["energy"].startswith("Cycle time (s) against energy per tonne (s/t)")
+    assert titles(fronts_of(steep(70.0)))["energy"].startswith("T (s) against E (s)")
+    data = chart_arrays(fronts, "energy")
+    assert [int(np.isfinite(c).sum()) for c in data[1:]] == [0, 6, 6, 0, 1]  # no energy per tonne when empty
+    ring = np.flatnonzero(np.isfinite(data[-1]))[0]
+    plan = fronts.current.point(0.5)
+    assert data[0][ring] == plan.energy_per_tonne and data[-1][ring] == plan.time_s == 27.7
+    assert [int(np.isfinite(c).sum()) for c in chart_arrays(fronts, "eta")[1:]] == [6, 6, 6, 0, 1]
+    assert chart_series(fronts, "energy")[0]["label"] == "energy per tonne (s/t)"
+    text = front_summary(fronts)
+    assert text.startswith("**Loading cycle: cycle time and energy per tonne over η₁**")
+    rate = 0.07 * 3600 / 27.7
+    assert f"**Output:** at η₁ = 0.5, {rate:.2f} t/h at 70 kg ({1.5 / 0.07:.3g} s/t)" in text
+    table = front_table(fronts)
+    assert "| η₁ | cycle (s) | t/h | E/t (s/t) | plan at 70 kg |" in table
+    assert f"| 0.5 | 27.70 | {rate:.2f} | {1.5 / 0.07:.3f} | verified ◀ on screen |" in table

@@ -15,7 +15,16 @@ import viser
 import viser.uplot
 
 from workbench.app.jerk_view import JerkComparison, jerk_markdown
-from workbench.app.tradeoff_view import TITLES, ChartX, chart_arrays, chart_scales, chart_series, front_summary, front_table
+from workbench.app.tradeoff_view import (
+    TITLES,
+    ChartX,
+    chart_arrays,
+    chart_scales,
+    chart_series,
+    front_summary,
+    front_table,
+    titles,
+)
 from workbench.tradeoff import Front, PayloadFronts, front_etas
 
 CHARTS: tuple[ChartX, ...] = ("energy", "eta")
@@ -77,7 +86,10 @@ class TradeoffTab:
         self.fronts = fronts
         self.summary.content = front_summary(fronts, plan_grid, self._rated)
         self.table.content = front_table(fronts)
+        chart_titles = titles(fronts)
         for x, handle in self.charts.items():
+            if handle.title != chart_titles[x]:  # a loading cycle's axes, or back
+                handle.title = chart_titles[x]
             series = chart_series(fronts, x, self._rated)
             if self._series.get(x) != series:  # labels and widths follow the payloads (always as many columns)
                 handle.series = series

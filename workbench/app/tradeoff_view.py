@@ -8,6 +8,10 @@ ascending, the plan's own drawn thicker) and a last series that rings the plan o
 - T against η₁, where the payload's cost reads off directly (a heavier load is
   moved more gently at η₁ < 1).
 
+A loading cycle's fronts (:attr:`Front.cycle <workbench.tradeoff.Front.cycle>`) are the cycle's:
+the cycle time against the energy per tonne loaded (the empty payload has none: it is on the
+η₁ chart only), and against η₁; the text adds tonnes per hour by payload.
+
 uPlot's aligned mode shares one x column: each chart's x holds the x of every point of
 every front (ascending, each value once), and a payload's column is NaN where it has no
 point (canvas skips those, so its line joins its own points). The axes' ranges are set
@@ -23,7 +27,7 @@ import numpy.typing as npt
 import viser.uplot
 
 from workbench.app.jerk_view import fmt
-from workbench.tradeoff import FLAT_TOLERANCE, Front, PayloadFronts
+from workbench.tradeoff import FLAT_TOLERANCE, Front, FrontPoint, PayloadFronts
 
 MAX_FRONTS = 4
 """Payload series per chart (the default axis has four payloads; fewer leave slots hidden)."""
@@ -31,15 +35,44 @@ FRONT_COLORS = ("#2f9e44", "#1c7ed6", "#7048e8", "#c2255c")
 """By rank in ascending payload: empty to overload."""
 CURRENT_COLOR = "#e8590c"
 ChartX = Literal["energy", "eta"]
-X_LABELS = {"energy": "energy E (s)", "eta": "η₁"}
-TITLES = {"energy": "T (s) against E (s): one front per payload", "eta": "T (s) against η₁, per payload"}
+X_LABELS: dict[ChartX, str] = {"energy": "energy E (s)", "eta": "η₁"}
+TITLES: dict[ChartX, str] = {"energy": "T (s) against E (s): one front per payload", "eta": "T (s) against η₁, per payload"}
+CYCLE_X_LABELS: dict[ChartX, str] = {"energy": "energy per tonne (s/t)", "eta": "η₁"}
+CYCLE_TITLES: dict[ChartX, str] = {"energy": "Cycle time (s) against energy per tonne: one front per payload",
+                "eta": "Cycle time (s) against η₁, per payload"}
 
 
-def _plan_x(front: Front, x: ChartX, eta: float) -> float | None:
+def is_cycle(fronts: PayloadFronts | None) -> bool:
+    """The fronts are a loading cycle's (their points carry the cycle's metrics)."""
+    return fronts is not None and any(f.cycle for f in fronts.fronts)
+
+
+def energy_unit(fronts: PayloadFronts | None) -> str:
+    """The unit of the fronts' energy measure: J for the pump's, else s."""
+    current = fronts.current if fronts is not None else None
+    return "J" if current is not None and current.request.energy == "hydraulic" else "s"
+
+
+def titles(fronts: PayloadFronts | None) -> dict[ChartX, str]:
+    """Each chart's title (a loading cycle's fronts: the cycle's axes)."""
+    if not is_cycle(fronts):
+        return dict(TITLES)
+    return {x: t.replace("energy per tonne", f"energy per tonne ({energy_unit(fronts)}/t)")
+            for x, t in CYCLE_TITLES.items()}
+
+
+def _x_of(p: FrontPoint, x: ChartX, cycle: bool) -> float:
+    """A point's x on chart ``x`` (NaN where it has none: a cycle without payload has no energy per tonne)."""
+    if x == "eta":
+        return p.eta
+    return p.value("energy_per_tonne") if cycle else p.energy
+
+
+def _plan_x(front: Front, x: ChartX, eta: float, cycle: bool = False) -> float | None:
     p = front.point(eta)
-    if p is None or not p.ok:
+    if p is None or not p.ok or not np.isfinite(_x_of(p, x, cycle)):
         return None
-    return p.energy if x == "energy" else p.eta
+    return _x_of(p, x, cycle)
 
 
 def chart_arrays(fronts: PayloadFronts | None, x: ChartX) -> tuple[npt.NDArray[np.float64], ...]:
@@ -48,10 +81,12 @@ def chart_arrays(fronts: PayloadFronts | None, x: ChartX) -> tuple[npt.NDArray[n
     Every column has the same length (≥ 2); NaN where a column has no point.
     """
     rows: list[tuple[float, int, float]] = []  # (x, slot, T)
+    cycle = is_cycle(fronts)
     if fronts is not None:
         for slot, front in enumerate(fronts.fronts[:MAX_FRONTS]):
             for p in front.good:
-                rows.append((p.energy if x == "energy" else p.eta, slot, p.time_s))
+                if np.isfinite(xv := _x_of(p, x, cycle)):
+                    rows.append((xv, slot, p.time_s))
     if len({r[0] for r in rows}) < 2:  # uPlot needs two x values: an empty chart
         return (np.array([0.0, 1.0]), *[np.full(2, np.nan)] * (MAX_FRONTS + 1))
     xs = np.unique([r[0] for r in rows])  # one row per x: the fronts' points at the same η₁ share it
@@ -60,7 +95,7 @@ def chart_arrays(fronts: PayloadFronts | None, x: ChartX) -> tuple[npt.NDArray[n
         columns[slot][np.searchsorted(xs, xv)] = t
     current = fronts.current if fronts is not None else None  # (no fronts: no rows, returned above)
     if current is not None and fronts is not None and fronts.eta is not None:
-        at = _plan_x(current, x, fronts.eta)
+        at = _plan_x(current, x, fronts.eta, cycle)
         point = current.point(fronts.eta)  # an ok point wherever _plan_x finds the plan
         if at is not None and point is not None:
             columns[-1][np.searchsorted(xs, at)] = point.time_s
@@ -102,7 +137,8 @@ def chart_series(
     fronts: PayloadFronts | None, x: ChartX, rated_kg: float | None = None
 ) -> tuple[viser.uplot.Series, ...]:
     """uPlot series options matching :func:`chart_arrays`'s columns."""
-    series: list[viser.uplot.Series] = [viser.uplot.Series(label=X_LABELS[x])]
+    labels = CYCLE_X_LABELS if is_cycle(fronts) else X_LABELS
+    series: list[viser.uplot.Series] = [viser.uplot.Series(label=labels[x].replace("(s/t)", f"({energy_unit(fronts)}/t)"))]
     shown = fronts.fronts[:MAX_FRONTS] if fronts is not None else ()
     for slot in range(MAX_FRONTS):
         color = FRONT_COLORS[slot]
@@ -157,6 +193,21 @@ def payload_sentence(fronts: PayloadFronts) -> str:
     return f"**Payload:** at η₁ = {eta:g}, T = {listed}: {verdict}."
 
 
+def cycle_sentence(fronts: PayloadFronts) -> str:
+    """A loading cycle's output by payload at the plan's η₁ (or 0.5): tonnes per hour and energy per tonne."""
+    eta = fronts.eta if fronts.eta is not None else 0.5
+    rates = fronts.values_at(eta, "tonnes_per_hour")
+    if not rates:
+        eta, rates = 0.5, fronts.values_at(0.5, "tonnes_per_hour")
+    per_tonne = dict(fronts.values_at(eta, "energy_per_tonne"))
+    unit = energy_unit(fronts)
+    cells = [f"{rate:.2f} t/h at {kg:g} kg" + (f" ({per_tonne[kg]:.3g} {unit}/t)" if kg in per_tonne else "")
+             for kg, rate in rates if kg > 0]
+    if not cells:
+        return ""
+    return f"**Output:** at η₁ = {eta:g}, " + ", ".join(cells) + " (cycles repeated without pause)."
+
+
 def front_summary(fronts: PayloadFronts | None, plan_grid: int | None = None, rated_kg: float | None = None) -> str:
     """The Trade-off tab's text above the charts: what the fronts are and whether they are flat (markdown)."""
     if fronts is None or fronts.current is None:
@@ -164,8 +215,10 @@ def front_summary(fronts: PayloadFronts | None, plan_grid: int | None = None, ra
     front = fronts.current
     req = front.request
     payloads = ", ".join(payload_label(fronts, kg, rated_kg) for kg in fronts.payloads)
+    what = ("**Loading cycle: cycle time and energy per tonne over η₁**, the whole cycle (loaded leg, dump, "
+            "return) at each point" if front.cycle else "**T–E front over η₁** for this path")
     lines = [
-        f"**T–E front over η₁** for this path, one per payload ({payloads}); gravity {req.gravity}, "
+        f"{what}, one per payload ({payloads}); gravity {req.gravity}, "
         f"jerk {'limited' if req.jerk else 'free'}, energy {req.energy}. Each point is a plan at the coarse grid "
         f"({req.grid} segments"
         + (f"; the plan on screen uses {plan_grid}" if plan_grid is not None and plan_grid != req.grid else "")
@@ -198,6 +251,8 @@ def front_summary(fronts: PayloadFronts | None, plan_grid: int | None = None, ra
         sentence = payload_sentence(fronts)
         if sentence:
             lines.append(sentence)
+        if front.cycle:
+            lines.append(cycle_sentence(fronts))
     if not req.eta_zero_well_posed:
         lines.append(
             f"(η₁ = 0 is ill-posed here (energy {req.energy}, gravity {req.gravity}): its optimum is infinitely "
@@ -211,11 +266,21 @@ def front_table(fronts: PayloadFronts | None) -> str:
     front = fronts.current if fronts is not None else None
     if fronts is None or front is None or not front.points:
         return ""
-    lines = [f"| η₁ | T (s) | E (s) | plan at {front.payload_kg:g} kg |", "|---:|---:|---:|---|"]
+    cycle = front.cycle
+    if cycle:
+        unit = energy_unit(fronts)
+        lines = [f"| η₁ | cycle (s) | t/h | E/t ({unit}/t) | plan at {front.payload_kg:g} kg |",
+                 "|---:|---:|---:|---:|---|"]
+    else:
+        lines = [f"| η₁ | T (s) | E (s) | plan at {front.payload_kg:g} kg |", "|---:|---:|---:|---|"]
     for p in front.points:
         mark = " ◀ on screen" if fronts.eta is not None and abs(p.eta - fronts.eta) < 1e-12 else ""
         state = ("verified" if p.verified else p.status) if p.ok else p.status
-        lines.append(f"| {p.eta:g} | {fmt(p.time_s, 3)} | {fmt(p.energy, 4)} | {state}{mark} |")
+        if cycle:
+            lines.append(f"| {p.eta:g} | {fmt(p.time_s, 2)} | {fmt(p.value('tonnes_per_hour'), 2)} | "
+                         f"{fmt(p.value('energy_per_tonne'), 3)} | {state}{mark} |")
+        else:
+            lines.append(f"| {p.eta:g} | {fmt(p.time_s, 3)} | {fmt(p.energy, 4)} | {state}{mark} |")
     failed = [(f.payload_kg, p) for f in fronts.fronts for p in f.points if not p.ok]
     if len(fronts.fronts) > 1:
         etas = sorted({p.eta for f in fronts.fronts for p in f.points})
