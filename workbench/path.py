@@ -10,6 +10,7 @@ a cubic spline ``q(s)`` interpolates, with q', q'', q''' from the spline.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 from functools import cached_property
 
 import numpy as np
@@ -39,16 +40,23 @@ class PathError(ValueError):
 
 
 @dataclass(frozen=True)
-class CartesianPath:
-    """The bucket-tip curve ``(x, z, pitch)(s)`` for s ∈ [0, 1].
+class ArcLengthCurve:
+    """A smooth curve through waypoints, parameterised by its arc length share s ∈ [0, 1].
+
+    The base of the arm's :class:`CartesianPath` and the machine's
+    :class:`~workbench.spatial_path.SwingCurve`: a spline over the chord parameter u, and u(s)
+    on a dense even grid of s. ``__call__`` gives poses whose first :attr:`POSITION_DIMS`
+    columns are a position (m) and whose last is the bucket pitch (rad).
 
     Attributes:
-        waypoints: (W, 3) the waypoints it passes through (m, m, rad).
+        waypoints: (W, m) the waypoints it passes through.
         waypoint_s: (W,) the path parameter at each waypoint.
-        spline: the curve as a function of the chord parameter u ∈ [0, 1].
+        spline: the curve's coordinates as a function of the chord parameter u ∈ [0, 1].
         u_of_s: (M,) chord parameter at ``s_dense``; s is arc length / total length.
         s_dense: (M,) evenly spaced s.
     """
+
+    POSITION_DIMS: ClassVar[int] = 2
 
     waypoints: npt.NDArray[np.float64]
     waypoint_s: npt.NDArray[np.float64]
@@ -56,25 +64,34 @@ class CartesianPath:
     u_of_s: npt.NDArray[np.float64]
     s_dense: npt.NDArray[np.float64]
 
+    def coordinates(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """The spline's coordinates (K, m) at path parameters s (K,)."""
+        return self.spline(np.interp(s, self.s_dense, self.u_of_s))
+
     def __call__(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """Task coordinates (K, 3) at path parameters s (K,)."""
-        u = np.interp(s, self.s_dense, self.u_of_s)
-        return self.spline(u)
+        """Poses (K, m) at path parameters s (K,)."""
+        return self.coordinates(s)
 
     @cached_property
     def _polyline(self) -> tuple[np.ndarray, cKDTree]:
         pose = self(np.linspace(0.0, 1.0, POLYLINE_POINTS))
-        return pose, cKDTree(pose[:, :2])
+        return pose, cKDTree(pose[:, : self.POSITION_DIMS])
 
-    def nearest(self, xz: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
-        """Distance (K,) from points (K, 2) to the curve and the curve's pose (K, 3) there
+    def nearest(self, points: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+        """Distance (K,) from positions (K, POSITION_DIMS) to the curve and the curve's pose (K, m) there
         (see :func:`nearest_on_polyline`)."""
         pose, tree = self._polyline
-        return nearest_on_polyline(pose, tree, xz)
+        return nearest_on_polyline(pose, tree, points)
 
     def segment_of(self, s: float) -> int:
         """Index k of the waypoint segment k → k+1 that contains s."""
         return int(np.clip(np.searchsorted(self.waypoint_s, s, side="right") - 1, 0, len(self.waypoint_s) - 2))
+
+
+@dataclass(frozen=True)
+class CartesianPath(ArcLengthCurve):
+    """The bucket-tip curve ``(x, z, pitch)(s)`` in the arm's plane: waypoints (W, 3) of (m, m, rad);
+    poses (K, 3)."""
 
 
 def nearest_on_polyline(pose: npt.NDArray[np.float64], tree: cKDTree,
@@ -141,11 +158,12 @@ class JointPath:
 
     Attributes:
         spline: q(s) interpolating IK solutions on an even s grid; outputs (…, n).
-        cartesian: the bucket-tip curve it reproduces.
+        cartesian: the bucket-tip curve it reproduces (the arm's :class:`CartesianPath`, the machine's
+            :class:`~workbench.spatial_path.SwingCurve`).
     """
 
     spline: CubicSpline
-    cartesian: CartesianPath
+    cartesian: ArcLengthCurve
 
     def evaluate(self, s: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """q, q', q'', q''' at s (K,), each (K, n) (rad per unit s to the power of the order)."""

@@ -15,23 +15,14 @@ swing, gives q(s) = (swing, boom, arm, bucket), which a cubic spline interpolate
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import CubicSpline
-from scipy.spatial import cKDTree
 
 from workbench.kinematics import PlanarArm, inverse_kinematics
-from workbench.path import (
-    DENSE_SAMPLES,
-    POLYLINE_POINTS,
-    JointPath,
-    PathError,
-    arc_length,
-    chord_spline,
-    nearest_on_polyline,
-)
+from workbench.path import DENSE_SAMPLES, ArcLengthCurve, JointPath, PathError, arc_length, chord_spline
 from workbench.robot import RobotModel, planar_arm_of
 
 MIN_SWING_RADIUS_M = 0.3
@@ -42,46 +33,21 @@ MAX_SWING_STEP_RAD = np.radians(170.0)
 
 
 @dataclass(frozen=True)
-class SwingCurve:
-    """The bucket-tip curve about the swing axis, for s ∈ [0, 1].
+class SwingCurve(ArcLengthCurve):
+    """The bucket-tip curve about the swing axis: waypoints (W, 4) of ``(x, y, z, pitch)`` (m, m, m, rad);
+    its spline is in ``(θ, r, z, pitch)``, θ unwrapped along the waypoints (each swing the short way
+    round); poses (K, 4) of ``(x, y, z, pitch)``."""
 
-    Attributes:
-        waypoints: (W, 4) the waypoints ``(x, y, z, pitch)`` it passes through (m, m, m, rad).
-        waypoint_s: (W,) the path parameter at each waypoint.
-        spline: ``(θ, r, z, pitch)`` as a function of the chord parameter u ∈ [0, 1]; θ unwrapped
-            along the waypoints (each swing the short way round).
-        u_of_s: (M,) chord parameter at ``s_dense``; s is the tip's arc length / total length.
-        s_dense: (M,) evenly spaced s.
-    """
-
-    waypoints: npt.NDArray[np.float64]
-    waypoint_s: npt.NDArray[np.float64]
-    spline: CubicSpline
-    u_of_s: npt.NDArray[np.float64]
-    s_dense: npt.NDArray[np.float64]
+    POSITION_DIMS: ClassVar[int] = 3
 
     def cylindrical(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """``(θ, r, z, pitch)`` (K, 4) at path parameters s (K,)."""
-        return self.spline(np.interp(s, self.s_dense, self.u_of_s))
+        return self.coordinates(s)
 
     def __call__(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Tip pose ``(x, y, z, pitch)`` (K, 4) at path parameters s (K,)."""
         theta, r, z, pitch = self.cylindrical(s).T
         return np.column_stack([r * np.cos(theta), r * np.sin(theta), z, pitch])
-
-    @cached_property
-    def _polyline(self) -> tuple[np.ndarray, cKDTree]:
-        pose = self(np.linspace(0.0, 1.0, POLYLINE_POINTS))
-        return pose, cKDTree(pose[:, :3])
-
-    def nearest(self, xyz: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
-        """Distance (K,) from points (K, 3) to the curve and the curve's pose (K, 4) there."""
-        pose, tree = self._polyline
-        return nearest_on_polyline(pose, tree, xyz)
-
-    def segment_of(self, s: float) -> int:
-        """Index k of the waypoint segment k → k+1 that contains s."""
-        return int(np.clip(np.searchsorted(self.waypoint_s, s, side="right") - 1, 0, len(self.waypoint_s) - 2))
 
 
 def _describe(wp: npt.NDArray[np.float64]) -> str:
@@ -163,4 +129,4 @@ def machine_joint_path(machine: RobotModel, waypoints: npt.NDArray[np.float64],
             f"segment {seg + 1} (waypoint {seg + 1} → {seg + 2}) leaves the workspace at s={s[k]:.3f} "
             f"({_describe(curve(s[k : k + 1])[0])}): {why}", segment=seg)
     q = np.column_stack([swing, np.unwrap(dense.q, axis=0)])
-    return JointPath(spline=CubicSpline(s, q), cartesian=curve)  # type: ignore[arg-type]
+    return JointPath(spline=CubicSpline(s, q), cartesian=curve)

@@ -18,9 +18,8 @@ import numpy.typing as npt
 from workbench.dynamics import Gravity, dynamics_of
 from workbench.hydraulics import PumpCircuit, hydraulic_state
 from workbench.kinematics import machine_tip_pose, tip_pose
-from workbench.path import CartesianPath
+from workbench.path import ArcLengthCurve
 from workbench.robot import JointLimits, RobotModel, has_swing
-from workbench.spatial_path import SwingCurve
 
 LIMIT_TOLERANCE = 1e-3  # relative slack on every limit (finite-difference and sampling noise)
 PATH_TOLERANCE_M = 1e-3  # bucket-tip distance from the requested curve
@@ -146,7 +145,7 @@ def verify(
     q: npt.NDArray[np.float64],
     payload_kg: float,
     gravity: Gravity,
-    curve: CartesianPath | SwingCurve | None = None,
+    curve: ArcLengthCurve | None = None,
     check_torque: bool = True,
     check_jerk: bool = True,
     hydraulics: HydraulicLimits | None = None,
@@ -203,7 +202,7 @@ def verify(
 
 
 def path_deviation(robot: RobotModel, q: npt.NDArray[np.float64],
-                   curve: CartesianPath | SwingCurve) -> tuple[float, float]:
+                   curve: ArcLengthCurve) -> tuple[float, float]:
     """Largest bucket-tip distance (m) and pitch error (rad) of joint angles q (K, n) from ``curve``
     (the arm's ``(x, z, pitch)`` curve, or the machine's ``(x, y, z, pitch)`` one)."""
     pose = machine_tip_pose(robot, q) if has_swing(robot) else tip_pose(robot, q)
