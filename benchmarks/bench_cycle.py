@@ -7,9 +7,10 @@ The cycle (loaded leg, dump, return leg; :mod:`workbench.planner.cycle`) is plan
 the hydraulic rows and verified, by each back end in the same run. Two cases per back end:
 
 - **cold**: the first plan of the task, the task references (an η₁ = 1 plan of each leg,
-  :data:`workbench.planner.pipeline.REFERENCES`) not yet cached;
+  :data:`workbench.planner.pipeline.REFERENCES`) not yet cached (nor, where the pipeline has
+  one, its per-path clearance cache ``CLEARANCES``);
 - **warm**: the same request planned again, the references cached (as every replan of a
-  session after its first).
+  session after its first), and the clearance check too where the pipeline caches it per path.
 
 Printed as medians over ``--runs`` runs: each leg's plan time (its ``solver.plan_time_s``: path,
 clearance, dynamics, every solve and the verification of that leg), the whole cycle's wall time of
@@ -39,6 +40,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from workbench import clearance
 from workbench.planner import cycle, pipeline
 from workbench.planner.objective import ReferenceCache
 from workbench.robot import load_robot
@@ -82,13 +84,15 @@ class StageTimers:
         backend = pipeline._backend
         targets = [
             (pipeline, "joint_path", "path/IK"), (cycle, "joint_path", "path/IK"),
-            (pipeline, "path_clearance", "clearance"),
+            (clearance, "path_clearance", "clearance"), (pipeline, "path_clearance", "clearance"),
+            (getattr(pipeline, "CLEARANCES", None), "get", "clearance"),  # the per-path cache, where there is one
             (pipeline, "task_reference", "references"),
             (pipeline, "build_problem", "problem build"),
             (pipeline, "timed_trajectory", "verification"), (pipeline, "verify", "verification"),
             (pipeline, "path_deviation", "verification"),
             (pipeline, "energy_measures", "energies/hydraulic"), (pipeline, "hydraulic_state", "energies/hydraulic"),
         ]
+        targets = [(module, name, stage) for module, name, stage in targets if hasattr(module, name)]
         saved = [(module, name, getattr(module, name)) for module, name, _ in targets]
         for module, name, stage in targets:
             setattr(module, name, self.wrap(stage, getattr(module, name)))
@@ -105,6 +109,8 @@ def timed_plan(request, robot, backend: str, cold: bool) -> tuple[float, Any, di
     """(wall s, outcome, seconds per stage) of one cycle plan; ``cold``: with the references not cached."""
     if cold:
         pipeline.REFERENCES = ReferenceCache()  # what task_reference looks up: a fresh, empty cache
+        if hasattr(pipeline, "CLEARANCES"):  # the path's clearance check, cached per path where it is
+            pipeline.CLEARANCES = type(pipeline.CLEARANCES)()
     timers = StageTimers()
     with timers.installed():
         start = time.perf_counter()

@@ -1,6 +1,7 @@
 """The sweep's table obeys what theory says, and the markdown/plot are written."""
 
 import csv
+import math
 import re
 import subprocess
 import sys
@@ -78,3 +79,91 @@ def test_flat_tradeoff_is_reported():
     assert "flat" in sweep.table4_markdown(rows, [70.0], [0.0, 1.0], "included")
     rows[0]["time_s"] = 11.0
     assert "flat" not in sweep.table4_markdown(rows, [70.0], [0.0, 1.0], "included")
+
+
+# --- loading cycles ------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cycle_rows():
+    from workbench.scenario import load_scenario
+
+    base = load_scenario("truck-loading").updated(grid=60)
+    return sweep.run_sweep(base, [0.0, 70.0], [0.25, 1.0], workers=2)
+
+
+def test_a_cycle_sweep_reports_the_cycle_per_eta_and_payload(cycle_rows):
+    optimal_rows = [r for r in cycle_rows if r["method"] == "optimal"]
+    assert len(optimal_rows) == 4 and all(r["verified"] and r["cycle"] for r in optimal_rows), optimal_rows
+    for r in optimal_rows:
+        legs = r["loaded_s"] + r["dump_s"] + r["return_s"]
+        assert r["cycle_time_s"] == pytest.approx(legs, rel=1e-12) == pytest.approx(r["time_s"], rel=1e-12)
+        assert r["tonnes_per_hour"] == pytest.approx(r["payload_kg"] * 3.6 / r["cycle_time_s"], rel=1e-12)
+        if r["payload_kg"] > 0:
+            assert r["energy_per_tonne"] == pytest.approx(r["energy"] / (r["payload_kg"] / 1000), rel=1e-12)
+        else:
+            assert math.isnan(r["energy_per_tonne"])  # nothing loaded: no energy per tonne
+    for payload in (0.0, 70.0):
+        rows = optimal(cycle_rows, payload)  # η₁ ascending: the cycle shortens, its energy rises
+        assert rows[1]["cycle_time_s"] <= rows[0]["cycle_time_s"] and rows[1]["energy"] >= rows[0]["energy"]
+    # The binding limits are named from the four-joint machine's joints.
+    assert any("swing_joint" in r["binding"] or "bucket_joint" in r["binding"] for r in optimal_rows)
+
+
+def test_the_manual_cycle_drives_each_leg_and_returns_empty(cycle_rows):
+    import numpy as np
+
+    from workbench.baselines import manual_operation
+    from workbench.path import joint_path
+    from workbench.planner.cycle import cycle_legs
+    from workbench.robot import load_robot, machine_of
+    from workbench.scenario import load_scenario
+
+    manual = {r["payload_kg"]: r for r in cycle_rows if r["method"] == "manual"}
+    assert set(manual) == {0.0, 70.0} and all(r["verified"] and r["cycle"] for r in manual.values())
+    machine = machine_of(load_robot())
+    legs = cycle_legs(load_scenario("truck-loading").validate(machine.joint_names))
+    times = [manual_operation(joint_path(machine, np.array(leg.waypoints)), leg.joint_limits(
+        machine.limits, machine.joint_names)).duration for leg in legs]  # each leg on its own
+    for r in manual.values():
+        assert (r["loaded_s"], r["dump_s"], r["return_s"]) == pytest.approx(times, rel=1e-12)
+        assert r["cycle_time_s"] == pytest.approx(sum(times), rel=1e-12) == pytest.approx(r["time_s"], rel=1e-12)
+    assert manual[70.0]["energy"] > manual[0.0]["energy"]  # the load costs on the loaded leg and the dump
+    assert manual[70.0]["tonnes_per_hour"] == pytest.approx(70 * 3.6 / manual[70.0]["cycle_time_s"], rel=1e-12)
+    best = next(r for r in optimal(cycle_rows, 70.0) if r["eta"] == 1.0)
+    assert best["cycle_time_s"] < manual[70.0]["cycle_time_s"]  # the planned cycle beats the operator's
+
+
+def test_a_cycle_sweeps_markdown_and_plot_are_the_cycles(cycle_rows, tmp_path):
+    md = sweep.table4_markdown(cycle_rows, [0.0, 70.0], [0.25, 1.0], "included")
+    assert md.startswith("# Loading-cycle trade-off") and "12.532" not in md  # not the paper's lift
+    assert "| 70 kg | time-optimal | 1 |" in md and "| 70 kg | manual operation | — |" in md
+    r = next(r for r in optimal(cycle_rows, 70.0) if r["eta"] == 1.0)
+    assert f"| {r['cycle_time_s']:.3f} | {r['loaded_s']:.3f} |" in md and f"| {r['tonnes_per_hour']:.2f} |" in md
+    path = tmp_path / "sweep.csv"
+    sweep.write_csv(cycle_rows, path)
+    written = list(csv.DictReader(path.open()))
+    assert set(sweep.CYCLE_COLUMNS) <= set(written[0]) and float(written[1]["cycle_time_s"]) > 0
+    sweep.tradeoff_png(cycle_rows, [0.0, 70.0], tmp_path / "tradeoff.png")
+    assert (tmp_path / "tradeoff.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_single_paths_rows_have_no_cycle_columns():
+    from workbench.robot import load_robot
+
+    row = sweep.manual_row(lift(), load_robot())
+    assert not set(sweep.CYCLE_COLUMNS) & set(row) and row["verified"]
+
+
+def test_sweep_command_on_the_truck_loading_cycle(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "workbench", "sweep", "--scenario", "truck-loading", "--payloads", "70", "--etas", "1",
+         "--grid", "60", "--workers", "2", "--out", str(tmp_path)],
+        capture_output=True, text=True, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = {r["method"]: r for r in csv.DictReader((tmp_path / "sweep.csv").open())}
+    assert set(rows) == {"optimal", "one-pass", "jerk-free", "manual"}
+    assert rows["optimal"]["verified"] == "True" and float(rows["optimal"]["tonnes_per_hour"]) > 0
+    assert float(rows["manual"]["cycle_time_s"]) > float(rows["optimal"]["cycle_time_s"])
+    assert "Loading-cycle trade-off" in proc.stdout

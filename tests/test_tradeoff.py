@@ -106,3 +106,52 @@ def test_heavier_loads_take_longer_below_eta_1():
             assert times[-1] > times[0] * 1.2, (eta, times)
     at_one = [t for _, t in fronts.times_at(1.0)]
     assert relative_spread(at_one) < 0.01  # at η₁ = 1 the joints and the pump limit the lift, not the load
+
+
+# --- loading cycles ------------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=None)
+def cycle_front(payload_kg: float) -> Front:
+    """The truck-loading cycle's front at ``payload_kg`` (grid 60, the real planner), three η₁."""
+    from workbench.scenario import load_scenario
+
+    request = load_scenario("truck-loading").updated(grid=60, payload_kg=payload_kg)
+    return compute_front(request, lambda r: plan(r, robot()), etas=(0.25, 0.5, 1.0))
+
+
+def test_a_cycles_front_carries_the_cycle_metrics_and_is_monotone():
+    front = cycle_front(70.0)
+    assert front.cycle and front.complete and all(p.ok and p.verified for p in front.points), front.points
+    assert front.monotone(SLACK) and front.flat is False
+    cycle_times = front.axis("cycle_time_s")
+    assert cycle_times == front.axis("time_s")  # the front's T is the cycle's
+    for p in front.points:
+        assert len(p.leg_times_s) == 3 and p.cycle_time_s == pytest.approx(sum(p.leg_times_s), rel=1e-12)
+        assert p.tonnes_per_hour == pytest.approx(70.0 * 3.6 / p.cycle_time_s, rel=1e-12)
+        assert p.energy_per_tonne == pytest.approx(p.energy / 0.07, rel=1e-12)
+        assert p.pump_energy_kj_per_tonne is not None and p.pump_energy_kj_per_tonne > 0
+    # η₁ ascending: the cycle shortens, so more tonnes per hour, and costs more energy per tonne.
+    assert is_monotone(front.axis("tonnes_per_hour"), increasing=True)
+    assert is_monotone(front.axis("energy_per_tonne"), increasing=True, rel_tol=SLACK)
+    assert front.axis("eta") == (0.25, 0.5, 1.0)
+
+
+def test_a_cycles_payload_fronts_give_each_metric_per_payload():
+    fronts = PayloadFronts((cycle_front(0.0), cycle_front(70.0)), 70.0, 0.5)
+    assert fronts.complete and fronts.current is fronts.fronts[1]
+    per_tonne = fronts.values_at(0.5, "energy_per_tonne")
+    assert [kg for kg, _ in per_tonne] == [70.0]  # nothing loaded: no energy per tonne, left out
+    rates = dict(fronts.values_at(0.5, "tonnes_per_hour"))
+    assert rates[0.0] == 0.0 and rates[70.0] > 0
+    assert fronts.times_at(0.5) == fronts.values_at(0.5, "cycle_time_s")
+    assert fronts.fronts[0].point(0.5).energy_per_tonne is None
+
+
+def test_a_single_paths_points_have_no_cycle_metrics():
+    point = lift_front(70.0).point(1.0)
+    assert point.cycle_time_s is None and point.leg_times_s == () and point.energy_per_tonne is None
+    assert math.isnan(point.value("tonnes_per_hour")) and not lift_front(70.0).cycle
+    assert all(math.isnan(v) for v in lift_front(70.0).axis("energy_per_tonne"))
+    with pytest.raises(ValueError, match="axis"):
+        point.value("speed")

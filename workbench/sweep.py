@@ -79,7 +79,8 @@ def run_job(job: Job) -> dict:
         "peak_velocity_ratio": float(ver.ratios["velocity"].max()) if ver else math.nan,
         "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()) if ver else math.nan,
         "peak_jerk_ratio": float(ver.ratios["jerk"].max()) if ver else math.nan,
-        "verified": bool(ver is not None and ver.passed),
+        # A cycle that stopped at a leg has that leg's verification: it is no verified cycle.
+        "verified": bool(ver is not None and ver.passed and (not row["cycle"] or out.cycle is not None)),
         "plan_time_s": out.solver.plan_time_s if out.solver else math.nan,
         "scp_iterations": out.solver.scp_iterations if out.solver else 0,
         "status": out.status.value,
