@@ -10,7 +10,9 @@ the hydraulic rows and verified, by each back end in the same run. Two cases per
   :data:`workbench.planner.pipeline.REFERENCES`) not yet cached (nor, where the pipeline has
   one, its per-path clearance cache ``CLEARANCES``);
 - **warm**: the same request planned again, the references cached (as every replan of a
-  session after its first), and the clearance check too where the pipeline caches it per path.
+  session after its first), and the clearance check too where the pipeline caches it per path;
+- **last**: as warm, and each leg's convex loop started from the previous cycle plan's legs
+  (``plan(..., warm=previous)``, as the workbench's replans while a slider or a waypoint moves).
 
 Printed as medians over ``--runs`` runs: each leg's plan time (its ``solver.plan_time_s``: path,
 clearance, dynamics, every solve and the verification of that leg), the whole cycle's wall time of
@@ -105,8 +107,9 @@ class StageTimers:
             pipeline._backend = backend  # type: ignore[assignment]
 
 
-def timed_plan(request, robot, backend: str, cold: bool) -> tuple[float, Any, dict[str, float]]:
-    """(wall s, outcome, seconds per stage) of one cycle plan; ``cold``: with the references not cached."""
+def timed_plan(request, robot, backend: str, cold: bool, warm=None) -> tuple[float, Any, dict[str, float]]:
+    """(wall s, outcome, seconds per stage) of one cycle plan; ``cold``: with the references not cached;
+    ``warm``: a previous outcome to start from."""
     if cold:
         pipeline.REFERENCES = ReferenceCache()  # what task_reference looks up: a fresh, empty cache
         if hasattr(pipeline, "CLEARANCES"):  # the path's clearance check, cached per path where it is
@@ -114,7 +117,7 @@ def timed_plan(request, robot, backend: str, cold: bool) -> tuple[float, Any, di
     timers = StageTimers()
     with timers.installed():
         start = time.perf_counter()
-        out = pipeline.plan(request, robot, backend=backend)
+        out = pipeline.plan(request, robot, backend=backend, warm=warm)
         wall = time.perf_counter() - start
     return wall, out, dict(timers.seconds)
 
@@ -139,16 +142,18 @@ def main() -> None:
     pipeline.plan(request, robot, backend=backends[0])  # warm-up: imports, geometry and kernel caches
     print(f"truck-loading cycle: 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
           f"{request.payload_kg:g} kg; medians of {args.runs} runs (target: banded ≤ {TARGET_S} s)")
-    print(f"{'backend':>8} {'refs':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
+    print(f"{'backend':>8} {'case':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
           f"{'status':>16} {'verified':>8} {'T cycle s':>9} {'t/h':>6} {'solves':>6}")
     medians: dict[tuple[str, str], float] = {}
     succeeded: dict[str, bool] = {}
     stages: dict[tuple[str, str], dict[str, float]] = {}
     for backend in backends:
-        runs: dict[str, list[tuple[float, Any, dict[str, float]]]] = {"cold": [], "warm": []}
+        runs: dict[str, list[tuple[float, Any, dict[str, float]]]] = {"cold": [], "warm": [], "last": []}
         for _ in range(args.runs):
             runs["cold"].append(timed_plan(request, robot, backend, cold=True))
             runs["warm"].append(timed_plan(request, robot, backend, cold=False))
+            previous = runs["warm"][-1][1]
+            runs["last"].append(timed_plan(request, robot, backend, cold=False, warm=previous if previous.ok else None))
         for case, done in runs.items():
             out = done[-1][1]
             legs = [median([o.legs[k].solver.plan_time_s if len(o.legs) > k and o.legs[k].solver else float("nan")
@@ -167,7 +172,7 @@ def main() -> None:
             if not out.ok:
                 print(f"{'':>14}{out.message[:150]}")
     if "banded" in backends and "clarabel" in backends:
-        for case in ("cold", "warm"):
+        for case in ("cold", "warm", "last"):
             ratio = medians["banded", case] / medians["clarabel", case]
             if all(succeeded.values()):
                 print(f"banded/clarabel {case}: {ratio:.3f}")
@@ -175,7 +180,7 @@ def main() -> None:
                 failed = ", ".join(b for b, ok in succeeded.items() if not ok)
                 print(f"banded/clarabel {case}: none ({failed} did not plan the cycle; {ratio:.3f} against its time to fail)")
     print("\nwhere the time goes (s per cycle plan: the stages of the median run, and their share of it)")
-    print(f"{'backend':>8} {'refs':>4} " + " ".join(f"{s:>18}" for s in (*STAGES, "other", "outside solver")))
+    print(f"{'backend':>8} {'case':>4} " + " ".join(f"{s:>18}" for s in (*STAGES, "other", "outside solver")))
     for (backend, case), st in stages.items():
         other = st["total"] - sum(st[s] for s in STAGES)
         outside = st["total"] - st["solver"]

@@ -33,11 +33,12 @@ def test_bench_backends_prints_its_tables(extra):
     assert "the C kernel is not built" in kernel_table or kernel_table.count(" 60  0.5 jerk") == 2
 
 
-def test_bench_cycle_prints_a_verified_cycle_cold_and_warm_and_where_the_time_goes():
+def test_bench_cycle_prints_a_verified_cycle_cold_warm_and_from_the_last_and_where_the_time_goes():
     out = run("bench_cycle.py", "--grid", "60", "--runs", "1", "--backends", "banded")
     rows = [line.split() for line in out.splitlines() if line.strip().startswith("banded")]
-    plans, stages = rows[:2], rows[2:]
-    assert [row[1] for row in plans] == ["cold", "warm"]
+    plans, stages = rows[:3], rows[3:]
+    assert [row[1] for row in plans] == ["cold", "warm", "last"]
     assert all(row[6] == "ok" and row[7] == "True" for row in plans)  # status, verified
     assert all(float(row[8]) > 0 for row in plans)  # the cycle time
-    assert [row[1] for row in stages] == ["cold", "warm"] and "outside solver" in out
+    assert [row[1] for row in stages] == ["cold", "warm", "last"] and "outside solver" in out
+    assert int(plans[2][-1]) < int(plans[1][-1])  # started from the last plan: fewer solves
