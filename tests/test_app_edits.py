@@ -94,6 +94,10 @@ def test_joint_limit_overrides_and_reset(make_workbench, lift_request):
     assert wb.panels.limits["velocity"]["boom_joint"].value == 0.2
     wb.set_option("gravity", "included")  # the effort fields follow the gravity setting
     assert wb.panels.limits["effort"]["arm_joint"].value == wb.robot.limits.effort[2]
+    assert tuple(wb.panels.limits["jerk"]) == ("swing_joint", "boom_joint", "arm_joint", "bucket_joint")
+    wb.set_limit("jerk", "swing_joint", 0.05)  # the swing's limits are edited like the arm's
+    assert wb.state.request.limits["jerk"] == {"swing_joint": 0.05} and wb.wait_idle(TIMEOUT) and wb.fault is None
+    assert wb.view.outcome.limits.jerk[0] == 0.05 and wb.panels.limits["jerk"]["swing_joint"].value == 0.05
     wb.reset_limits()
     assert wb.state.request.limits == {}
     assert wb.panels.limits["velocity"]["boom_joint"].value == wb.robot.limits.velocity[1]
