@@ -33,15 +33,25 @@ def close_notices(page) -> None:
     page.evaluate("document.querySelectorAll('button.mantine-Notification-closeButton').forEach((b) => b.click())")
 
 
+LARGEST_CANVAS_JS = """() => {
+    const boxes = Array.from(document.querySelectorAll('canvas'), (c) => c.getBoundingClientRect());
+    const areas = boxes.map((b) => b.width * b.height);
+    const i = areas.indexOf(Math.max(...areas));
+    const b = boxes[i];
+    return {index: i, box: {x: b.x, y: b.y, width: b.width, height: b.height}};
+}"""
+"""Index and page box of the largest canvas, in one page script (a locator's bounding box per canvas is a
+round trip each, seconds in all while software WebGL draws)."""
+
+
 def scene_canvas(page):
     """The three.js canvas: the largest canvas on the page (the others are uPlot's)."""
-    canvases = page.locator("canvas").all()
+    return page.locator("canvas").nth(page.evaluate(LARGEST_CANVAS_JS)["index"])
 
-    def area(canvas) -> float:
-        box = canvas.bounding_box()
-        return box["width"] * box["height"] if box else 0.0
 
-    return max(canvases, key=area)
+def scene_box(page) -> dict[str, float]:
+    """The three.js canvas's box on the page (x, y, width, height in px)."""
+    return page.evaluate(LARGEST_CANVAS_JS)["box"]
 
 
 def project(client, point, box) -> tuple[float, float]:

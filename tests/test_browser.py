@@ -26,7 +26,7 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from _app import close_notices, project, scene_canvas
+from _app import close_notices, project, scene_box, scene_canvas
 
 from workbench.app.server import start_workbench
 from workbench.scenario import load_scenario
@@ -188,7 +188,7 @@ def test_dragging_a_waypoint_replans(app, page):
     k = 2  # above ground, clear of the arm
     start = np.array(workbench.state.request.waypoints[k])
     published = workbench.published
-    box = scene_canvas(page).bounding_box()
+    box = scene_box(page)
     centre = np.array(workbench.scene.waypoint_positions()[k])
     x0, y0 = project(client, centre + np.array([0.0, 0.0, 0.6 * 0.32]), box)  # on the gizmo's z arrow
     page.mouse.move(x0, y0)

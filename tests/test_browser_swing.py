@@ -26,12 +26,12 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from _app import close_notices, project, scene_canvas  # noqa: E402
+from _app import close_notices, project, scene_box  # noqa: E402
 
 from workbench.app.server import start_workbench  # noqa: E402
 from workbench.app.view import task_to_world  # noqa: E402
 from workbench.scenario import load_scenario  # noqa: E402
-from workbench.snapshot import LAUNCH_ARGS  # noqa: E402
+from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "artifacts"
@@ -47,7 +47,7 @@ SIDEWAYS = 2
 @pytest.fixture(scope="module")
 def app():
     cycle = load_scenario("truck-loading")
-    request = cycle.updated(waypoints=cycle.waypoints[:4], dump_waypoint=None, grid=200)  # the loaded leg alone
+    request = cycle.updated(waypoints=cycle.waypoints[:4], dump_waypoint=None, grid=100)  # the loaded leg alone
     server, workbench = start_workbench(request, port=0, analysis=False)
     assert workbench.wait_published(1, WAIT_S) and workbench.wait_idle(WAIT_S)
     assert workbench.fault is None, workbench.fault
@@ -67,6 +67,9 @@ def page(app):
         page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
         page.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
         page.get_by_text("Connecting").wait_for(state="hidden", timeout=WAIT_S * 1000)
+        # Close every notification as it appears (the "software WebGL" one slows SwiftShader to ~1 frame/s)
+        # until the clearance test, which reads its own.
+        page.evaluate(CLOSE_NOTICES_JS)
         yield page
         context.close()
         browser.close()
@@ -150,7 +153,7 @@ def test_dragging_a_waypoint_sideways_changes_the_swing_trace(app, page):
     wait_for(lambda: swing_trace(page) is not None and len(swing_trace(page)[0]) > 100, what="the swing trace")
     before = swing_trace(page)
     start = np.array(workbench.state.request.waypoints[SIDEWAYS])
-    box = scene_canvas(page).bounding_box()
+    box = scene_box(page)
     centre = task_to_world(start)[0]
     grip = np.array(project(client, centre + np.array([0.0, 0.6 * GIZMO_SCALE, 0.0]), box))  # on the y arrow
     ahead = np.array(project(client, centre + np.array([0.0, 1.0 * GIZMO_SCALE, 0.0]), box))
@@ -190,6 +193,7 @@ def test_a_waypoint_in_the_trucks_side_shows_the_clearance_message_and_keeps_the
     the refused segment is drawn in red, and the plan on screen (and its duration readout) stay."""
     server, workbench = app
     client = client_of(server)
+    page.evaluate("() => window.__snapshotObserver && window.__snapshotObserver.disconnect()")
     close_notices(page)
     good = workbench.view
     shown = duration_text(page)
@@ -200,8 +204,10 @@ def test_a_waypoint_in_the_trucks_side_shows_the_clearance_message_and_keeps_the
     assert workbench.wait_idle(WAIT_S)
     fault = workbench.fault
     assert fault is not None and "truck's left side" in fault.message and workbench.view is good
-    page.get_by_text("No plan: unreachable").first.wait_for(timeout=WAIT_S * 1000)
-    page.get_by_text("the bucket passes into the truck's left side").first.wait_for(timeout=WAIT_S * 1000)
+    note = page.locator(".mantine-Notification-root", has_text="No plan: unreachable")  # the tab's notification
+    note.filter(has_text="the bucket passes into the truck's left side").first.wait_for(timeout=WAIT_S * 1000)
+    assert "last good plan stays on screen" in note.first.inner_text()
+    page.get_by_text("⚠ No plan: unreachable").first.wait_for(timeout=WAIT_S * 1000)  # and the status line
     red = page.evaluate(NODES_JS, ["/fault_segment", "/planned_path"])
     wait_for(lambda: (got := page.evaluate(NODES_JS, ["/fault_segment"])[0]) is not None and got["shown"],
              what="the red segment")
