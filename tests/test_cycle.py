@@ -21,8 +21,8 @@ GRID = 100
 SLACK = 1e-3  # the convex loop stops when the cost settles to 0.1 %
 
 
-def truck_loading(**changes):
-    return load_scenario("truck-loading").updated(grid=GRID, **changes)
+def truck_loading(grid: int = GRID, **changes):
+    return load_scenario("truck-loading").updated(grid=grid, **changes)
 
 
 @functools.lru_cache(maxsize=None)
@@ -145,3 +145,16 @@ def test_a_cycle_without_room_for_a_return_is_refused_by_name():
     wps = load_scenario("truck-loading").waypoints
     out = plan(truck_loading(waypoints=wps[:5], dump_waypoint=3), robot())  # the dump's end is the last waypoint
     assert out.status is PlanStatus.INVALID_INPUT and out.message.startswith("dump_waypoint:"), out.message
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "At grid 1000 (the issue's benchmark case) Clarabel ends the loaded leg's linearised passes with "
+    "InsufficientProgress (gap 5e-8, primal residual rising to 7e-4), which cvxpy raises as SolverError and "
+    "clarabel_backend reports as 'solver failed'; see the helper's report (strict: remove when it plans)"))
+def test_clarabel_plans_the_full_grid_cycle_as_the_banded_back_end():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        clarabel = plan(truck_loading(grid=1000), robot(), backend="clarabel")
+    assert clarabel.ok, clarabel.message
+    banded = plan(truck_loading(grid=1000), robot())
+    assert banded.ok and banded.cycle.cycle_time_s == pytest.approx(clarabel.cycle.cycle_time_s, rel=5e-3)
