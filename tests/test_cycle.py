@@ -147,10 +147,7 @@ def test_a_cycle_without_room_for_a_return_is_refused_by_name():
     assert out.status is PlanStatus.INVALID_INPUT and out.message.startswith("dump_waypoint:"), out.message
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "At grid 1000 (the issue's benchmark case) Clarabel ends the loaded leg's linearised passes with "
-    "InsufficientProgress (gap 5e-8, primal residual rising to 7e-4), which cvxpy raises as SolverError and "
-    "clarabel_backend reports as 'solver failed'; see the helper's report (strict: remove when it plans)"))
+@pytest.mark.slow  # Clarabel on the whole cycle at grid 1000: about a minute on two cores
 def test_clarabel_plans_the_full_grid_cycle_as_the_banded_back_end():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

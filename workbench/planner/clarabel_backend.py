@@ -19,7 +19,11 @@ from workbench.hydraulic_limits import MPA
 from workbench.limits import MidpointRows
 from workbench.planner.problem import JerkModel, PlanningProblem, PowerModel, SolveResult, SolveStatus
 
-CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 200}
+CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 200,
+                     # Linear-system refinement to 1e-10, looser than Clarabel's 1e-13 relative, 1e-12 absolute:
+                     # with those, the truck-loading cycle's linearised passes at grid 1000 stalled
+                     # (InsufficientProgress, the primal residual rising to 7e-4); with these they solve.
+                     "iterative_refinement_reltol": 1e-10, "iterative_refinement_abstol": 1e-10}
 
 
 def _b_maps(n: int, ds: np.ndarray, beta: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
