@@ -39,7 +39,7 @@ def wait_for_plan(wb: Workbench, x: float, z: float, preview: bool, since: float
     while time.perf_counter() < deadline:
         job = wb.last_job
         if job is not None and job.preview == preview and wb.view is not None:
-            wx, wz, _ = job.request.waypoints[1]
+            wx, _, wz, _ = job.request.waypoints[1]  # the workbench's waypoints are (x, y, z, pitch)
             if abs(wx - x) < 1e-9 and abs(wz - z) < 1e-9:
                 return time.perf_counter() - start
         wb.wait_published(wb.published + 1, timeout=0.05)
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             job = wb.last_job
             if job is not None and job is not last_seen:
                 last_seen = job
-                key = tuple(job.request.waypoints[1][:2])
+                key = tuple(job.request.waypoints[1][0:3:2])  # (x, z) of (x, y, z, pitch)
                 if key in sent:
                     ages.append(time.perf_counter() - sent[key])
             i += 1

@@ -97,7 +97,7 @@ def test_three_tabs_a_hundred_changes_each(capfd):
                     click_button(tab, "Keep as reference")
                 else:
                     k = int(rng.integers(0, len(workbench.state.request.waypoints)))
-                    x, z, _ = workbench.state.request.waypoints[k]
+                    x, _, z, _ = workbench.state.request.waypoints[k]  # the workbench's are (x, y, z, pitch)
                     for phase, dx in (("start", 0.0), ("update", 0.02), ("update", 0.04), ("end", 0.05)):
                         step = float(rng.uniform(-1, 1)) * dx
                         workbench.drag_waypoint(k, task_to_world([[x + step, z + step, 0.0]])[0], phase)
