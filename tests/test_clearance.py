@@ -231,3 +231,14 @@ def test_a_path_is_checked_once_however_often_its_timing_is_replanned(robot, mon
     moved = request.waypoints[:-1] + ((1.68, 1.3, -2.2),)
     assert plan(request.updated(waypoints=moved), robot).ok and len(calls) == 2
     assert plan(request.updated(scene=Scene()), robot).ok and len(calls) == 3
+
+
+def test_a_bucket_curled_into_the_machine_swung_aside_is_refused_by_segment_and_obstacle(robot, lift):
+    """The curled path of the planar test turned 90° about the swing axis: the bucket still curls into
+    the machine (the undercarriage, which stays put, and the upper structure, which turns with it)."""
+    turned = tuple((0.0, x, z, p) for x, z, p in ((1.2, 0.6, 1.4), (0.51, 0.39, 1.47)))
+    out = plan(lift.updated(waypoints=turned, scene=Scene(), grid=100), robot)
+    assert out.status is PlanStatus.UNREACHABLE and out.segment == 0
+    assert out.message.startswith("segment 1 (waypoint 1 → 2): the bucket passes into the machine's own undercarriage")
+    assert out.message.endswith("also machine's own upper structure")
+    assert plan(lift.updated(waypoints=turned, scene=None, grid=100), robot).ok
