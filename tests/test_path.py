@@ -4,6 +4,7 @@ from _core import lift, random_waypoints, robot
 
 from workbench.kinematics import tip_pose
 from workbench.path import PathError, joint_path
+from workbench.robot import machine_of
 
 
 def test_joint_path_reproduces_the_cartesian_curve():
@@ -54,17 +55,27 @@ def test_coincident_waypoints_are_refused():
         joint_path(robot(), wp)
 
 
-@pytest.mark.parametrize("seed", [41, 42])
-def test_nearest_point_of_the_curve_matches_a_brute_force_search(seed):
+@pytest.mark.parametrize("seed, swing", [(41, False), (42, False), (43, True)])
+def test_nearest_point_of_the_curve_matches_a_brute_force_search(seed, swing):
+    """Against the nearest of 200 001 points of the curve (about 20 µm apart, found by an exact
+    nearest-neighbour search), for the arm's curve and for a curve swinging about the axis."""
+    from scipy.spatial import cKDTree
+
     rng = np.random.default_rng(seed)
-    curve = joint_path(robot(), random_waypoints(rng)).cartesian
-    fine = curve(np.linspace(0.0, 1.0, 200001))  # about 20 µm apart
-    points = curve(rng.uniform(0, 1, 200))[:, :2] + rng.normal(0, 0.02, (200, 2))
-    points[:5] = fine[[0, 0, -1, -1, 0], :2] + [[-0.05, 0.0], [0.0, -0.05], [0.05, 0.0], [0.0, 0.05], [0, 0]]  # beyond the ends
+    wp = random_waypoints(rng)
+    if swing:  # the waypoints turned 0° → 90° about the swing axis: (x, y, z, pitch)
+        turn = np.linspace(0.0, np.pi / 2, len(wp))
+        wp = np.column_stack([wp[:, 0] * np.cos(turn), wp[:, 0] * np.sin(turn), wp[:, 1], wp[:, 2]])
+    curve = joint_path(machine_of(robot()) if swing else robot(), wp).cartesian
+    d = curve.POSITION_DIMS
+    fine = curve(np.linspace(0.0, 1.0, 200001))[:, :d]
+    points = curve(rng.uniform(0, 1, 200))[:, :d] + rng.normal(0, 0.02, (200, d))
+    points[:2 * d] = np.concatenate([fine[[0] * d] - 0.05 * np.eye(d), fine[[-1] * d] + 0.05 * np.eye(d)])  # beyond the ends
     dist, pose = curve.nearest(points)
-    best = np.array([np.linalg.norm(fine[:, :2] - p, axis=1).min() for p in points])
+    tree = cKDTree(fine)
+    best = tree.query(points)[0]
     np.testing.assert_allclose(dist, best, atol=1e-5)
     # The pose returned is on the curve and at that distance from the point.
-    np.testing.assert_allclose(np.linalg.norm(pose[:, :2] - points, axis=1), dist, atol=1e-12)
-    on_curve = np.array([np.linalg.norm(fine[:, :2] - p, axis=1).min() for p in pose[:, :2]])
+    np.testing.assert_allclose(np.linalg.norm(pose[:, :d] - points, axis=1), dist, atol=1e-12)
+    on_curve = tree.query(pose[:, :d])[0]
     assert on_curve.max() < 1e-5  # a chord's sagitta, far below the 1 mm path tolerance
