@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import shutil
+from collections.abc import Iterator
+
 import numpy as np
 
 from workbench.app.workbench import Workbench
@@ -22,6 +26,30 @@ def plot_data(wb: Workbench) -> dict[str, tuple[np.ndarray, ...]]:
 
 
 # -- browser tests (tests/test_browser*.py) ----------------------------------------------------
+
+VIEWPORT = {"width": 1366, "height": 820}
+"""The browser tests' window (CSS pixels; the page is loaded at device pixel ratio 1)."""
+
+
+@contextlib.contextmanager
+def workbench_page(port: int, accept_downloads: bool = False) -> Iterator:
+    """A page of the workbench served on ``port`` in headless Chromium: Debian's ``chromium`` on the PATH,
+    driven by Playwright (never a downloaded browser), with the snapshot module's launch arguments."""
+    from playwright.sync_api import sync_playwright
+
+    from workbench.snapshot import LAUNCH_ARGS
+
+    executable = shutil.which("chromium") or shutil.which("chromium-browser")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable, headless=True, args=list(LAUNCH_ARGS))
+        context = browser.new_context(viewport=VIEWPORT, accept_downloads=accept_downloads)
+        try:
+            page = context.new_page()
+            page.goto(f"http://127.0.0.1:{port}/?fixedDpr=1")
+            yield page
+        finally:
+            context.close()
+            browser.close()
 
 
 def close_notices(page) -> None:

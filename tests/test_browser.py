@@ -26,17 +26,15 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from _app import close_notices, project, scene_box, scene_canvas
+from _app import close_notices, project, scene_box, scene_canvas, workbench_page
 
 from workbench.app.server import start_workbench
 from workbench.scenario import load_scenario
 from workbench.export import FORMAT
-from workbench.snapshot import LAUNCH_ARGS
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "artifacts"
 DOCS_SHOT = ROOT / "docs" / "workbench.png"
-VIEWPORT = {"width": 1366, "height": 820}
 WAIT_S = 90.0
 DURATION = re.compile(r"Duration: (\d+\.\d+) s")
 
@@ -56,14 +54,8 @@ def app():
 def page(app):
     server, _ = app
     ARTIFACTS.mkdir(exist_ok=True)
-    with playwright_sync.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=list(LAUNCH_ARGS))
-        context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
-        page = context.new_page()
-        page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
+    with workbench_page(server.get_port(), accept_downloads=True) as page:
         yield page
-        context.close()
-        browser.close()
 
 
 def client_of(server):

@@ -26,16 +26,15 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from _app import close_notices, project, scene_box  # noqa: E402
+from _app import close_notices, project, scene_box, workbench_page  # noqa: E402
 
 from workbench.app.server import start_workbench  # noqa: E402
 from workbench.app.view import task_to_world  # noqa: E402
 from workbench.scenario import load_scenario  # noqa: E402
-from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS  # noqa: E402
+from workbench.snapshot import CLOSE_NOTICES_JS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "artifacts"
-VIEWPORT = {"width": 1366, "height": 820}
 WAIT_S = 90.0
 DURATION = re.compile(r"Duration: (\d+\.\d+) s")
 GIZMO_SCALE = 0.32
@@ -60,19 +59,13 @@ def app():
 def page(app):
     server, _ = app
     ARTIFACTS.mkdir(exist_ok=True)
-    with playwright_sync.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=list(LAUNCH_ARGS))
-        context = browser.new_context(viewport=VIEWPORT)
-        page = context.new_page()
-        page.goto(f"http://127.0.0.1:{server.get_port()}/?fixedDpr=1")
+    with workbench_page(server.get_port()) as page:
         page.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
         page.get_by_text("Connecting").wait_for(state="hidden", timeout=WAIT_S * 1000)
         # Close every notification as it appears (the "software WebGL" one slows SwiftShader to ~1 frame/s)
         # until the clearance test, which reads its own.
         page.evaluate(CLOSE_NOTICES_JS)
         yield page
-        context.close()
-        browser.close()
 
 
 def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> None:
