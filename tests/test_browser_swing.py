@@ -163,15 +163,17 @@ def test_dragging_a_waypoint_sideways_changes_the_swing_trace(app, page):
     moved = np.array(workbench.state.request.waypoints[SIDEWAYS])
     assert moved[[0, 2, 3]] == pytest.approx(start[[0, 2, 3]], abs=1e-6)  # x, z and pitch untouched
     assert workbench.published > published and workbench.fault is None and not workbench.view.preview
+    assert workbench.view.outcome.request.waypoints[SIDEWAYS] == pytest.approx(tuple(moved))
+
+    def shows_the_servers_plan() -> bool:
+        # The server's trace as it is now: a settled plan may still replace the one shown at release.
+        got, now = swing_trace(page), np.array(workbench.plots.handles["velocity"].data[1], float)
+        return (got is not None and len(got[1]) == len(now) and np.allclose(got[1], now, atol=1e-6)
+                and workbench.wait_idle(0.0))
+
+    wait_for(shows_the_servers_plan, what="the page's swing trace to be the new plan's")
     view = workbench.view
     assert view.outcome.request.waypoints[SIDEWAYS] == pytest.approx(tuple(moved))
-    server_trace = np.array(workbench.plots.handles["velocity"].data[1], float)
-
-    def shows_the_new_plan() -> bool:
-        got = swing_trace(page)
-        return got is not None and len(got[1]) == len(server_trace) and np.allclose(got[1], server_trace, atol=1e-6)
-
-    wait_for(shows_the_new_plan, what="the page's swing trace to be the new plan's")
     t, omega = swing_trace(page)
     n = min(len(omega), len(before[1]))
     assert np.abs(omega[:n] - before[1][:n]).max() > 0.01 or len(omega) != len(before[1])  # the trace changed
