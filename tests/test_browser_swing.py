@@ -190,9 +190,10 @@ def test_a_waypoint_in_the_trucks_side_shows_the_clearance_message_and_keeps_the
     client = client_of(server)
     page.evaluate("() => window.__snapshotObserver && window.__snapshotObserver.disconnect()")
     close_notices(page)
+    assert workbench.wait_idle(WAIT_S)
     good = workbench.view
+    wait_for(lambda: duration_text(page) == pytest.approx(good.duration, abs=0.006), what="the readout")
     shown = duration_text(page)
-    assert shown == pytest.approx(good.duration, abs=0.006)
     last = len(workbench.state.request.waypoints) - 1
     workbench.drag_waypoint(last, np.array([0.0, 1.87, 0.75]), "start", client)  # what a gizmo drag sends
     workbench.drag_waypoint(last, np.array([0.0, 1.87, 0.75]), "end", client)  # released in the wall
