@@ -83,7 +83,7 @@ class StageTimers:
     @contextmanager
     def installed(self) -> Iterator[StageTimers]:
         """Wrap the pipeline's stages (module attributes, restored on exit)."""
-        backend = pipeline._backend
+        backend = pipeline.backend_solve
         targets = [
             (pipeline, "joint_path", "path/IK"), (cycle, "joint_path", "path/IK"),
             (clearance, "path_clearance", "clearance"), (pipeline, "path_clearance", "clearance"),
@@ -98,13 +98,13 @@ class StageTimers:
         saved = [(module, name, getattr(module, name)) for module, name, _ in targets]
         for module, name, stage in targets:
             setattr(module, name, self.wrap(stage, getattr(module, name)))
-        pipeline._backend = lambda name: self.wrap("solver", backend(name))  # type: ignore[assignment]
+        pipeline.backend_solve = lambda name: self.wrap("solver", backend(name))  # type: ignore[assignment]
         try:
             yield self
         finally:
             for module, name, fn in saved:
                 setattr(module, name, fn)
-            pipeline._backend = backend  # type: ignore[assignment]
+            pipeline.backend_solve = backend  # type: ignore[assignment]
 
 
 def timed_plan(request, robot, backend: str, cold: bool, warm=None) -> tuple[float, Any, dict[str, float]]:

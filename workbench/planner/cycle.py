@@ -121,12 +121,12 @@ def renumbered(message: str, first: int) -> str:
 def _cycle_reference(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: str) -> tuple[float, float] | None:
     """ΣT_ref, ΣE_ref of the legs' task references, or None if a leg has none yet (its plan says why)."""
     from workbench.planner import REFERENCE_BACKEND, scp
-    from workbench.planner.pipeline import _backend, task_reference
+    from workbench.planner.pipeline import backend_solve, task_reference
 
     first = legs[0]
     if first.reference_time_s is not None and first.reference_energy is not None:
         return first.reference_time_s, first.reference_energy
-    solve = _backend(REFERENCE_BACKEND if first.energy == "hydraulic" else backend)
+    solve = backend_solve(REFERENCE_BACKEND if first.energy == "hydraulic" else backend)
     total_t = total_e = 0.0
     for leg in legs:
         try:

@@ -155,7 +155,7 @@ def static_load_check(problem: PlanningProblem, request: PlanRequest, robot: Rob
     )
 
 
-def _backend(name: str) -> Backend:
+def backend_solve(name: str) -> Backend:
     """The solve function of a back end; cvxpy is imported only for Clarabel."""
     if name == "banded":
         from workbench.planner import banded_backend
@@ -297,7 +297,7 @@ def _plan_with(
     try:
         robot = machine_of(robot) if request.spatial else robot
         request = request.validate(robot.joint_names)
-        solve = _backend(backend)
+        solve = backend_solve(backend)
         if request.energy == "hydraulic" and robot.hydraulics is None:
             raise RequestError("energy: 'hydraulic' needs the robot's hydraulics (hydraulics.yaml next to the URDF)")
     except RequestError as exc:
