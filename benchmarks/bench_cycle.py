@@ -7,10 +7,10 @@ The cycle (loaded leg, dump, return leg; :mod:`workbench.planner.cycle`) is plan
 the hydraulic rows and verified, by each back end in the same run. Two cases per back end:
 
 - **cold**: the first plan of the task, the task references (an η₁ = 1 plan of each leg,
-  :data:`workbench.planner.pipeline.REFERENCES`) not yet cached (nor, where the pipeline has
-  one, its per-path clearance cache ``CLEARANCES``);
-- **warm**: the same request planned again, the references cached (as every replan of a
-  session after its first), and the clearance check too where the pipeline caches it per path;
+  kept in :data:`workbench.planner.pipeline.CACHES`), nor anything else of the paths (joint paths,
+  clearance, dynamics on the grid);
+- **warm**: the same request planned again, the per-path results cached (as every replan of a
+  session after its first) but its convex loop started afresh;
 - **last**: as warm, and each leg's convex loop started from the previous cycle plan's legs
   (``plan(..., warm=previous)``, as the workbench's replans while a slider or a waypoint moves).
 
@@ -42,9 +42,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-from workbench import clearance
-from workbench.planner import cycle, pipeline
-from workbench.planner.objective import ReferenceCache
+from workbench.planner import caches, pipeline
 from workbench.robot import load_robot
 from workbench.scenario import load_scenario
 
@@ -85,11 +83,9 @@ class StageTimers:
         """Wrap the pipeline's stages (module attributes, restored on exit)."""
         backend = pipeline.backend_solve
         targets = [
-            (pipeline, "joint_path", "path/IK"), (cycle, "joint_path", "path/IK"),
-            (clearance, "path_clearance", "clearance"), (pipeline, "path_clearance", "clearance"),
-            (getattr(pipeline, "CLEARANCES", None), "get", "clearance"),  # the per-path cache, where there is one
+            (caches, "joint_path", "path/IK"), (caches, "path_clearance", "clearance"),
             (pipeline, "task_reference", "references"),
-            (pipeline, "build_problem", "problem build"),
+            (pipeline, "build_problem", "problem build"), (caches, "path_on_grid", "problem build"),
             (pipeline, "timed_trajectory", "verification"), (pipeline, "verify", "verification"),
             (pipeline, "path_deviation", "verification"),
             (pipeline, "energy_measures", "energies/hydraulic"), (pipeline, "hydraulic_state", "energies/hydraulic"),
@@ -111,9 +107,7 @@ def timed_plan(request, robot, backend: str, cold: bool, warm=None) -> tuple[flo
     """(wall s, outcome, seconds per stage) of one cycle plan; ``cold``: with the references not cached;
     ``warm``: a previous outcome to start from."""
     if cold:
-        pipeline.REFERENCES = ReferenceCache()  # what task_reference looks up: a fresh, empty cache
-        if hasattr(pipeline, "CLEARANCES"):  # the path's clearance check, cached per path where it is
-            pipeline.CLEARANCES = type(pipeline.CLEARANCES)()
+        pipeline.CACHES.clear()
     timers = StageTimers()
     with timers.installed():
         start = time.perf_counter()

@@ -13,6 +13,7 @@ import workbench.clearance as clearance
 from workbench.clearance import arm_geometry, clearance_of_configurations, path_clearance, path_samples
 from workbench.kinematics import link_frames
 from workbench.path import joint_path
+from workbench.planner.caches import PlanCaches
 from workbench.planner.pipeline import PlanStatus, plan
 from workbench.scenario import load_scenario
 from workbench.worksite import DigArea, Ground, KeepOut, Scene, SolidBox, Truck
@@ -220,7 +221,7 @@ def test_a_path_is_checked_once_however_often_its_timing_is_replanned(robot, mon
     once; a moved waypoint or another scene is measured afresh."""
     from workbench.planner import pipeline
 
-    monkeypatch.setattr(pipeline, "CLEARANCES", clearance.ClearanceCache())
+    monkeypatch.setattr(pipeline, "CACHES", PlanCaches())
     calls = []
     measure = clearance.clearance_of_configurations
     monkeypatch.setattr(clearance, "clearance_of_configurations", lambda *a, **k: calls.append(1) or measure(*a, **k))

@@ -95,6 +95,24 @@ def test_newton_euler_matches_the_lagrangian_with_the_swing_moving(chain, payloa
             np.testing.assert_allclose(tau, ref, rtol=1e-9, atol=1e-12 * scale)
 
 
+@pytest.mark.parametrize("chain", ["machine", "awkward machine"])
+def test_the_static_torque_is_the_lagrangians_and_the_recursion_at_rest(chain):
+    """gravity_torque (the weights' moments summed outwards in) equals ∂V/∂q of the Lagrangian and
+    ID(q, 0, 0) of the full recursion to 1e-9, on the awkward machine too (gravity off the swing
+    axis), with and without the payload."""
+    model = MACHINE if chain == "machine" else awkward_machine()
+    rng = np.random.default_rng(41)
+    for payload in (0.0, RATED):
+        dyn = SpatialDynamics(model, payload)
+        q = machine_box(rng, 40)
+        zero = np.zeros_like(q)
+        g = dyn.gravity_torque(q)
+        np.testing.assert_allclose(g, dyn.inverse_dynamics(q, zero, zero), rtol=1e-9, atol=1e-9)
+        for k in range(4):
+            ref = reference_torque(dyn, q[k], zero[k], zero[k])
+            assert np.abs(g[k] - ref).max() <= 1e-9 * np.abs(ref).max(), (g[k], ref)
+
+
 def test_with_the_swing_still_the_arm_torques_are_the_planar_ones():
     """q_swing anywhere, q̇_swing = q̈_swing = 0: the arm's torques are ArmDynamics' to 1e-9
     (gravity is along the swing axis, so turning the arm's plane changes nothing), and the

@@ -212,6 +212,7 @@ def manual_baseline(request: PlanRequest, robot: RobotModel, fraction: float = D
     :class:`~workbench.path.PathError` for a path that cannot be built (the plan says the same).
     """
     from workbench.dynamics import dynamics_of
+    from workbench.hydraulics import hydraulic_state
     from workbench.path import joint_path
     from workbench.planner.cycle import LEG_NAMES, CycleMetrics, cycle_legs
     from workbench.planner.objective import MEASURE_KEYS, energy_measures
@@ -231,7 +232,9 @@ def manual_baseline(request: PlanRequest, robot: RobotModel, fraction: float = D
         samples = traj.sample(leg.sample_rate_hz, dynamics)
         # PlanRequest.gravity is typed str, but validate() keeps it one of Gravity's values (request.py owns the type).
         ver = verify(robot, limits, samples.t, samples.q, leg.payload_kg, leg.gravity, path.cartesian)  # type: ignore[arg-type]
-        energies = energy_measures(samples, traj.duration, robot, dynamics, robot.pump_circuit)
+        circuit = robot.pump_circuit
+        hydraulic = None if circuit is None else hydraulic_state(circuit, samples.q, samples.qd, samples.tau)
+        energies = energy_measures(samples, traj.duration, robot, dynamics, hydraulic)
         legs.append(ManualLeg(name, float(leg.payload_kg), traj, ver, energies))
     key = MEASURE_KEYS[request.energy]
     cycle = None

@@ -23,8 +23,6 @@ of 0.05 m any true contact on the path is reported as a clearance below the marg
 from __future__ import annotations
 
 import math
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -490,40 +488,6 @@ def clearance_of_configurations(
                                         exact)
     contacts = tuple(sorted(best.values(), key=lambda c: (c.segment, c.clearance_m)))
     return ClearanceReport(scene.margin_m, len(q), contacts, band)
-
-
-class ClearanceCache:
-    """The clearance reports of recent paths: a replanning session asks again and again for one path
-    (a payload or η₁ slider moves the timing, not the path). Thread-safe; a miss computes outside the
-    lock (two threads may both compute one key: the reports are equal)."""
-
-    def __init__(self, size: int = 64) -> None:
-        self._items: OrderedDict[tuple, ClearanceReport] = OrderedDict()
-        self._size = size
-        self._lock = threading.Lock()
-
-    @staticmethod
-    def key(robot: RobotModel, scene: Scene, waypoints: tuple) -> tuple:
-        """What a path's clearance depends on: the URDF (its geometry), the joints and their ranges (the
-        IK's branch), the scene and the waypoints."""
-        lim = robot.limits
-        return str(robot.urdf_path), robot.joint_names, lim.lower.tobytes(), lim.upper.tobytes(), scene, waypoints
-
-    def get(self, robot: RobotModel, scene: Scene | None, waypoints: tuple, path: JointPath) -> ClearanceReport:
-        """:func:`path_clearance` of ``path``, the joint path of ``waypoints`` on ``robot``, cached."""
-        if scene is None:
-            return path_clearance(robot, None, path)
-        key = self.key(robot, scene, waypoints)
-        with self._lock:
-            if key in self._items:
-                self._items.move_to_end(key)
-                return self._items[key]
-        report = path_clearance(robot, scene, path)
-        with self._lock:
-            self._items[key] = report
-            while len(self._items) > self._size:
-                self._items.popitem(last=False)
-        return report
 
 
 def path_clearance(robot: RobotModel, scene: Scene | None, path: JointPath) -> ClearanceReport:

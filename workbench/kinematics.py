@@ -23,21 +23,34 @@ from workbench.robot import Link, RobotDescriptionError, RobotModel
 
 def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
     """World rotations (K, n, 3, 3) and origins (K, n, 3) of every moving link for q (K, n)."""
+    rots, origins = link_frames_by_component(robot, q)
+    return rots.transpose(3, 0, 1, 2), origins.transpose(2, 0, 1)
+
+
+def link_frames_by_component(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`link_frames` component-major: rotations (n, 3, 3, K) and origins (n, 3, K) for q (K, n).
+
+    Whole-row arithmetic over the K samples: numpy's stacked 3×3 products cost about a
+    microsecond per matrix, many times this.
+    """
     q = np.atleast_2d(np.asarray(q, float))
     k, n = q.shape
     if n != len(robot.links):
         raise ValueError(f"q needs one column for each of the arm's {len(robot.links)} joints, got {n}")
-    rots, poss = np.empty((k, n, 3, 3)), np.empty((k, n, 3))
-    rot, pos = robot.base_to_first[:3, :3], robot.base_to_first[:3, 3]  # constant until the first joint
+    rots, origins = np.empty((n, 3, 3, k)), np.empty((n, 3, k))
+    # constant until the first joint
+    rot = np.broadcast_to(robot.base_to_first[:3, :3, None], (3, 3, k))
+    pos = np.broadcast_to(robot.base_to_first[:3, 3, None], (3, k))
     for i, link in enumerate(robot.links):
-        pos = pos + rot @ link.origin_translation
+        t = link.origin_translation
+        pos = origins[i] = pos + rot[:, 0] * t[0] + rot[:, 1] * t[1] + rot[:, 2] * t[2]
         # origin · Rot(axis, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues)
-        skew = np.array([[0, -link.axis[2], link.axis[1]], [link.axis[2], 0, -link.axis[0]], [-link.axis[1], link.axis[0], 0]])
-        origin = link.origin_rotation
-        turn = origin + np.sin(q[:, i])[:, None, None] * (origin @ skew) + (1 - np.cos(q[:, i]))[:, None, None] * (origin @ skew @ skew)
-        rot = rot @ turn
-        rots[:, i], poss[:, i] = rot, pos
-    return rots, poss
+        a, o = link.axis, link.origin_rotation
+        skew = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        turn = o[:, :, None] + (o @ skew)[:, :, None] * np.sin(q[:, i]) + (o @ skew @ skew)[:, :, None] * (
+            1 - np.cos(q[:, i]))
+        rot = rots[i] = rot[:, :1] * turn[0] + rot[:, 1:2] * turn[1] + rot[:, 2:] * turn[2]
+    return rots, origins
 
 
 def bucket_point(robot: RobotModel, q: npt.NDArray[np.float64], point: npt.NDArray[np.float64]) -> np.ndarray:

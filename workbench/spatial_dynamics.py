@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from workbench.dynamics import loaded_links
-from workbench.kinematics import link_frames
+from workbench.kinematics import link_frames_by_component
 from workbench.robot import Link, RobotModel
 
 
@@ -85,11 +85,9 @@ class SpatialDynamics:
         if not q.shape == qd.shape == qdd.shape:
             raise ValueError(f"q, q̇, q̈ must have the same shape, got {q.shape}, {qd.shape}, {qdd.shape}")
         p = self._inertials
-        rots, origins = link_frames(self.robot, q)  # (K, n, 3, 3), (K, n, 3)
-        # Component-major from here on (vectors (3, K), rotations (3, 3, K)): numpy's batched
-        # 3×3 products are many times slower than whole-row arithmetic at this size.
-        rot = np.ascontiguousarray(rots.transpose(1, 2, 3, 0))  # (n, 3, 3, K)
-        org = np.ascontiguousarray(origins.transpose(1, 2, 0))  # (n, 3, K)
+        # Component-major (vectors (3, K), rotations (3, 3, K)): numpy's batched 3×3 products
+        # are many times slower than whole-row arithmetic at this size.
+        rot, org = link_frames_by_component(self.robot, q)  # (n, 3, 3, K), (n, 3, K)
         k = len(q)
         qd, qdd = qd.T, qdd.T
         w, dw = np.zeros((3, k)), np.zeros((3, k))
@@ -120,9 +118,24 @@ class SpatialDynamics:
         return tau.T
 
     def gravity_torque(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """g(q) = ID(q, 0, 0) (K, n) in N·m: the static torque of the chain and payload at q (K, n)."""
-        zero = np.zeros_like(np.atleast_2d(np.asarray(q, float)))
-        return self.inverse_dynamics(q, zero, zero)
+        """g(q) = ID(q, 0, 0) (K, n) in N·m: the static torque of the chain and payload at q (K, n).
+
+        At rest the recursion collapses: link j carries its weight Fⱼ = −mⱼ g at its centre of
+        mass cⱼ, so joint i holds ``zᵢ · Σⱼ≥ᵢ (cⱼ − oᵢ) × Fⱼ = zᵢ · ((Σⱼ≥ᵢ mⱼ cⱼ − Mᵢ oᵢ) × −g)``
+        with Mᵢ the mass beyond joint i.
+        """
+        q = np.atleast_2d(np.asarray(q, float))
+        p = self._inertials
+        rot, org = link_frames_by_component(self.robot, q)  # (n, 3, 3, K), (n, 3, K)
+        n, k = len(p.mass), len(q)
+        tau = np.empty((n, k))
+        weight = -p.gravity[:, None]  # per kg
+        moment, mass = np.zeros((3, k)), 0.0  # Σ mⱼ cⱼ and Σ mⱼ beyond the joint
+        for i in reversed(range(n)):
+            moment = moment + p.mass[i] * (org[i] + _turn(rot[i], p.com[i]))
+            mass += p.mass[i]
+            tau[i] = (_turn(rot[i], p.axis[i]) * _cross(moment - mass * org[i], weight)).sum(axis=0)
+        return tau.T
 
     def mass_matrix(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """M(q) (K, n, n) in kg·m² for q (K, n): column j is ID(q, 0, e_j) without gravity.
@@ -139,8 +152,12 @@ class SpatialDynamics:
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for vectors (3, K) (or a constant (3,) against (3, K))."""
-    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    """a × b for vectors (3, K)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a[1] * b[2], a[2] * b[1], out=out[0])
+    np.subtract(a[2] * b[0], a[0] * b[2], out=out[1])
+    np.subtract(a[0] * b[1], a[1] * b[0], out=out[2])
+    return out
 
 
 def _turn(rot: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from workbench.hydraulics import HydraulicState
-from workbench.path import PathError, joint_path
+from workbench.path import PathError
 from workbench.request import PlanRequest, RequestError
 from workbench.robot import RobotModel, machine_of
 from workbench.trajectory import Samples
@@ -121,7 +121,7 @@ def renumbered(message: str, first: int) -> str:
 def _cycle_reference(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: str) -> tuple[float, float] | None:
     """ΣT_ref, ΣE_ref of the legs' task references, or None if a leg has none yet (its plan says why)."""
     from workbench.planner import REFERENCE_BACKEND, scp
-    from workbench.planner.pipeline import backend_solve, task_reference
+    from workbench.planner.pipeline import CACHES, backend_solve, task_reference
 
     first = legs[0]
     if first.reference_time_s is not None and first.reference_energy is not None:
@@ -130,7 +130,7 @@ def _cycle_reference(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: 
     total_t = total_e = 0.0
     for leg in legs:
         try:
-            path = joint_path(robot, np.array(leg.waypoints))
+            path = CACHES.joint_path(robot, leg.waypoints)
             ref = task_reference(leg, robot, path, leg.joint_limits(robot.limits, robot.joint_names), solve)
         except (PathError, RequestError, scp.SolveFailed):
             return None

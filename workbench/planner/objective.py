@@ -29,16 +29,12 @@ Energy measures (every plan reports all three, whichever is optimised):
 
 from __future__ import annotations
 
-import json
-import threading
-from collections import OrderedDict
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from workbench.dynamics import RobotDynamics
-from workbench.hydraulics import PumpCircuit, hydraulic_energy, hydraulic_state
+from workbench.hydraulics import HydraulicState, hydraulic_energy
 from workbench.robot import RobotModel
 from workbench.trajectory import Samples
 
@@ -70,56 +66,19 @@ def reference_description(rated_payload_kg: float, grid: int) -> str:
     )
 
 
-class ReferenceCache:
-    """The task references of recent paths (a replanning session asks again and again for one path).
-
-    Thread-safe; a miss computes outside the lock (two threads may both compute one key: the
-    results are equal)."""
-
-    def __init__(self, size: int = 64) -> None:
-        self._items: OrderedDict[str, Reference] = OrderedDict()
-        self._size = size
-        self._lock = threading.Lock()
-
-    @staticmethod
-    def key(robot: RobotModel, request) -> str:
-        """What the references depend on: robot, path, limits and settings; not payload, η₁ or pump power."""
-        d = request.to_dict()
-        keep = ("waypoints", "limits", "gravity", "ignore_torque", "energy", "hydraulics")
-        task = json.dumps({k: d[k] for k in keep}, sort_keys=True)
-        return f"{id(robot)}|{robot.urdf_path}|{task}|{min(request.grid, REFERENCE_GRID)}"
-
-    def get(self, robot: RobotModel, request, compute: Callable[[], Reference]) -> Reference:
-        """The reference of ``request``'s task, from ``compute()`` on a miss."""
-        key = self.key(robot, request)
-        with self._lock:
-            if key in self._items:
-                self._items.move_to_end(key)
-                return self._items[key]
-        ref = compute()
-        with self._lock:
-            self._items[key] = ref
-            while len(self._items) > self._size:
-                self._items.popitem(last=False)
-        return ref
-
-
 MEASURE_KEYS = {"effort": "effort", "torque": "torque", "hydraulic": "hydraulic_j"}
 """Key in :func:`energy_measures`' result of each measure a request can optimise."""
 
 
 def energy_measures(samples: Samples, duration: float, robot: RobotModel, dynamics: RobotDynamics,
-                    hydraulics: PumpCircuit | None) -> dict[str, float]:
+                    hydraulic: HydraulicState | None) -> dict[str, float]:
     """All measures of a sampled plan: ``effort`` and ``torque`` (s, trapezoid over the samples up
-    to T: rest after it costs nothing) and ``hydraulic_j`` (J; NaN without a hydraulic model)."""
+    to T: rest after it costs nothing) and ``hydraulic_j`` (J, from the samples' hydraulic state;
+    NaN without one)."""
     t = np.minimum(samples.t, duration)
     dynamic = samples.tau - dynamics.gravity_torque(samples.q)
-    out = {
+    return {
         "effort": float(np.trapezoid(((dynamic / robot.limits.dynamic_effort) ** 2).sum(axis=1), t)),
         "torque": float(np.trapezoid(((samples.tau / robot.limits.effort) ** 2).sum(axis=1), t)),
-        "hydraulic_j": float("nan"),
+        "hydraulic_j": float("nan") if hydraulic is None else hydraulic_energy(hydraulic, t),
     }
-    if hydraulics is not None:
-        state = hydraulic_state(hydraulics, samples.q, samples.qd, samples.tau)
-        out["hydraulic_j"] = hydraulic_energy(state, t)
-    return out

@@ -17,17 +17,16 @@ import numpy as np
 
 from workbench.request import PlanRequest, RequestError
 from workbench.hydraulics import HydraulicState, PumpCircuit, hydraulic_state
-from workbench.clearance import ClearanceCache
-from workbench.path import JointPath, PathError, joint_path
+from workbench.path import JointPath, PathError
 from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, scp
 from workbench.planner.objective import (
     REFERENCE_GRID,
     Reference,
-    ReferenceCache,
     MEASURE_KEYS,
     energy_measures,
     reference_description,
 )
+from workbench.planner.caches import PlanCaches
 from workbench.planner.problem import Backend, PlanningProblem, SolveStatus, build_problem
 from workbench.robot import JointLimits, RobotDescriptionError, RobotModel, machine_of
 from workbench.trajectory import Samples, TimedTrajectory, timed_trajectory
@@ -38,8 +37,7 @@ if TYPE_CHECKING:
     from workbench.planner.cycle import CycleMetrics
 
 MAX_WARM_CHAIN = 16  # warm-started plans in a row (WarmPlanner) before one from scratch
-REFERENCES = ReferenceCache()
-CLEARANCES = ClearanceCache()
+CACHES = PlanCaches()  # per-path results kept between plans (joint paths, clearance, grid dynamics, references)
 
 class PlanStatus(enum.Enum):
     """How a plan ended; ``exit_code`` is what ``workbench plan`` returns."""
@@ -287,7 +285,7 @@ def task_reference(request: PlanRequest, robot: RobotModel, path: JointPath, lim
         time_s, energy = problem.time_and_energy(result.b)
         return Reference(time_s, energy, reference_description(robot.rated_payload_kg, grid))
 
-    return REFERENCES.get(robot, request, compute)
+    return CACHES.reference(robot, request, compute)
 
 
 def _plan_with(
@@ -307,12 +305,12 @@ def _plan_with(
                            request)
     limits = request.joint_limits(robot.limits, robot.joint_names)
     try:
-        path = joint_path(robot, np.array(request.waypoints))
+        path = CACHES.joint_path(robot, request.waypoints)
     except PathError as exc:
         return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment,
                            robot=robot)
     # The path, not its timing, meets the obstacles: one check per path, however often it is replanned.
-    clearance = CLEARANCES.get(robot, request.scene, request.waypoints, path)
+    clearance = CACHES.clearance(robot, request.scene, path)
     if not clearance.ok:
         return PlanOutcome(PlanStatus.UNREACHABLE, clearance.message, request, limits, path, segment=clearance.segment,
                            robot=robot)
@@ -338,7 +336,9 @@ def _plan_with(
     except scp.SolveFailed as exc:
         out = failed(exc)
         return replace(out, message=f"{out.message} (while planning the task's reference)")
-    problem, dynamics = build_problem(robot, path, request, limits, reference.solver_weight(request.eta), power_w)
+    on_grid = CACHES.on_grid(robot, path, request.grid, request.payload_kg)
+    problem, dynamics = build_problem(robot, path, request, limits, reference.solver_weight(request.eta), power_w,
+                                      on_grid)
     base = replace(base, problem=problem, reference=reference)
     reason = static_load_check(problem, request, robot)
     if reason:
@@ -374,13 +374,14 @@ def _plan_with(
     samples = traj.sample(request.sample_rate_hz, dynamics)
     path_error, pitch_error = path_deviation(robot, samples.q, path.cartesian)
     ver = replace(ver, path_error_m=path_error, pitch_error_rad=pitch_error)
-    energies = energy_measures(samples, traj.duration, robot, dynamics, circuit)
+    hydraulic = None if circuit is None else hydraulic_state(circuit, samples.q, samples.qd, samples.tau)
+    energies = energy_measures(samples, traj.duration, robot, dynamics, hydraulic)
     out = replace(
         base, status=PlanStatus.OK, problem=state.problem, b=state.b, trajectory=traj, samples=samples,
         verification=ver, time_s=traj.duration, energy=energies[MEASURE_KEYS[request.energy]],
         solver=report(state, state.last_status), jerk_scale=state.jerk_scale if problem.jerk is not None else None,
         power_scale=state.power_scale, energies=energies, hydraulic_model=circuit,
-        hydraulic=None if circuit is None else hydraulic_state(circuit, samples.q, samples.qd, samples.tau),
+        hydraulic=hydraulic,
     )
     inaccurate = state.last_status is SolveStatus.INACCURATE
     if not ver.passed:

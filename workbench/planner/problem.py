@@ -21,6 +21,7 @@ import numpy.typing as npt
 import scipy.sparse as sp
 
 from workbench.hydraulic_limits import MPA, PowerRows, PumpRows
+from workbench.dynamics import PathDynamics
 from workbench.limits import JerkRows, MidpointRows, VelocityBound, segment_durations
 
 
@@ -256,7 +257,60 @@ class Backend(Protocol):
     ) -> SolveResult: ...
 
 
-def build_problem(robot, path, request, limits, eta: float | None = None, power_w: float | None = None):
+@dataclass(frozen=True)
+class PathOnGrid:
+    """What the rows need of a path on an even grid of N segments, whatever the limits, weights and
+    timing: computed once per path, grid and payload (:func:`path_on_grid`).
+
+    Attributes:
+        s: (N+1,) grid; q, dq: (N+1, n) q(s) and q'(s) on it (rad, rad per unit s).
+        q_mid, dq_mid, ddq_mid: (N, n) q, q', q'' at the segments' midpoints.
+        dynamics_mid: τ = m s̈ + c ṡ² + g at the midpoints, with the payload.
+        arms: the pump circuit's arms along the path, None without a circuit.
+    """
+
+    s: npt.NDArray[np.float64]
+    q: npt.NDArray[np.float64]
+    dq: npt.NDArray[np.float64]
+    q_mid: npt.NDArray[np.float64]
+    dq_mid: npt.NDArray[np.float64]
+    ddq_mid: npt.NDArray[np.float64]
+    dynamics_mid: PathDynamics
+    arms: CircuitArms | None = None
+
+
+@dataclass(frozen=True)
+class CircuitArms:
+    """The pump circuit's arms along a path (:class:`~workbench.hydraulics.PumpCircuit`).
+
+    Attributes:
+        moment_mid: (N, n) moment arms at the segments' midpoints (m: force × arm = torque).
+        flow_mid, flow: (N, n) and (N+1, n) flow arms at the midpoints and on the grid (m).
+    """
+
+    moment_mid: npt.NDArray[np.float64]
+    flow_mid: npt.NDArray[np.float64]
+    flow: npt.NDArray[np.float64]
+
+
+def path_on_grid(robot, path, grid: int, payload_kg: float) -> PathOnGrid:
+    """:class:`PathOnGrid` of ``path`` on ``robot`` with ``grid`` segments and the payload (kg)."""
+    from workbench.dynamics import dynamics_of, path_dynamics
+
+    s = np.linspace(0.0, 1.0, grid + 1)
+    mid = (s[1:] + s[:-1]) / 2
+    q, dq, _, _ = path.evaluate(s)
+    q_m, dq_m, ddq_m, _ = path.evaluate(mid)
+    dyn_mid = path_dynamics(dynamics_of(robot, payload_kg), mid, q_m, dq_m, ddq_m)
+    hyd = robot.pump_circuit
+    if hyd is None:
+        return PathOnGrid(s, q, dq, q_m, dq_m, ddq_m, dyn_mid)
+    return PathOnGrid(s, q, dq, q_m, dq_m, ddq_m, dyn_mid, CircuitArms(hyd.moment_arms(q_m), hyd.flow_arms(q_m),
+                                                                   hyd.flow_arms(q)))
+
+
+def build_problem(robot, path, request, limits, eta: float | None = None, power_w: float | None = None,
+                  on_grid: PathOnGrid | None = None):
     """The convex problem of ``request`` on ``path`` (a grid of ``request.grid`` segments).
 
     Args:
@@ -267,42 +321,38 @@ def build_problem(robot, path, request, limits, eta: float | None = None, power_
         eta: the solvers' weight of T (η₁ remapped, see :mod:`workbench.planner.objective`);
             None: the request's η₁ as it is.
         power_w: the pump power to respect (W), or None for no power rows.
+        on_grid: :func:`path_on_grid` of the path, grid and payload, if it is at hand.
 
     Returns the problem and the dynamics (with the payload) it was built from.
     """
-    from workbench.dynamics import dynamics_of, path_dynamics
+    from workbench.dynamics import dynamics_of
     from workbench.hydraulic_limits import flow_bound, flow_per_speed, power_rows, pressure_rows, pump_rows
     from workbench.limits import acceleration_rows, torque_rows, velocity_bound
 
-    s = np.linspace(0.0, 1.0, request.grid + 1)
-    mid = (s[1:] + s[:-1]) / 2
-    q, dq, _, _ = path.evaluate(s)
-    q_m, dq_m, ddq_m, _ = path.evaluate(mid)
-    dynamics = dynamics_of(robot, request.payload_kg)
-    dyn_mid = path_dynamics(dynamics, mid, q_m, dq_m, ddq_m)
-    acc = acceleration_rows(dq_m, ddq_m, limits.acceleration)
+    g = path_on_grid(robot, path, request.grid, request.payload_kg) if on_grid is None else on_grid
+    dyn_mid = g.dynamics_mid
+    acc = acceleration_rows(g.dq_mid, g.ddq_mid, limits.acceleration)
     torque = torque_rows(dyn_mid, limits.effort, request.gravity)
     if request.energy == "effort":  # the dynamic effort: τ − g over Table 3's torques
         energy, effort = torque_rows(dyn_mid, robot.limits.dynamic_effort, "compensated"), robot.limits.dynamic_effort
     else:  # torque with gravity over the URDF's effort limits
         energy, effort = torque_rows(dyn_mid, robot.limits.effort, "included"), robot.limits.effort
-    velocity = velocity_bound(dq, limits.velocity)
+    velocity = velocity_bound(g.dq, limits.velocity)
     pressure = power = pump = None
     hyd = robot.pump_circuit
-    if hyd is not None and (request.hydraulics or request.energy == "hydraulic"):
-        cap, rod = hyd.cap_areas, hyd.rod_areas
-        arms_mid = hyd.moment_arms(q_m)
-        pump = pump_rows(dyn_mid, dq_m, arms_mid, hyd.flow_arms(q_m), cap, rod, hyd.pump.margin_pa)
+    if hyd is not None and g.arms is not None and (request.hydraulics or request.energy == "hydraulic"):
+        cap, rod, arms = hyd.cap_areas, hyd.rod_areas, g.arms
+        pump = pump_rows(dyn_mid, g.dq_mid, arms.moment_mid, arms.flow_mid, cap, rod, hyd.pump.margin_pa)
         if request.hydraulics:
-            pressure = pressure_rows(dyn_mid, arms_mid, cap, rod, hyd.relief_pa)
-            flow = flow_bound(flow_per_speed(dq, hyd.flow_arms(q), cap, rod), hyd.pump.max_flow_m3s)
+            pressure = pressure_rows(dyn_mid, arms.moment_mid, cap, rod, hyd.relief_pa)
+            flow = flow_bound(flow_per_speed(g.dq, arms.flow, cap, rod), hyd.pump.max_flow_m3s)
             velocity = VelocityBound(b_max=np.minimum(velocity.b_max, flow))
             if power_w is not None:
                 power = power_rows(pump, power_w)
     if request.energy == "hydraulic" and pump is None:
         raise ValueError("the pump's energy as the measure needs the robot's hydraulics")
     problem = PlanningProblem(
-        s=s,
+        s=g.s,
         velocity=velocity,
         acceleration=acc,
         torque=None if request.ignore_torque else torque,
@@ -314,4 +364,4 @@ def build_problem(robot, path, request, limits, eta: float | None = None, power_
         power=power,
         pump_energy=pump if request.energy == "hydraulic" else None,
     )
-    return problem, dynamics
+    return problem, dynamics_of(robot, request.payload_kg)

@@ -1,0 +1,46 @@
+"""A small least-recently-used cache for the planner's per-path results.
+
+A replanning session asks again and again for one path: a payload or η₁ slider moves the
+timing, not the path, and a drag moves one leg of a cycle, not the others. What depends on the
+path alone (its joints, its clearance, its dynamics on the grid, the task's references) is kept
+here, keyed by what it depends on.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from typing import Generic, TypeVar
+
+V = TypeVar("V")
+
+
+class LruCache(Generic[V]):
+    """The ``size`` most recently used results, by key. Thread-safe; a miss computes outside the
+    lock (two threads may both compute one key: the results are equal)."""
+
+    def __init__(self, size: int = 64) -> None:
+        self._items: OrderedDict[Hashable, V] = OrderedDict()
+        self._size = size
+        self._lock = threading.Lock()
+
+    def get(self, key: Hashable, compute: Callable[[], V]) -> V:
+        """The result kept for ``key``, or ``compute()`` kept for it."""
+        with self._lock:
+            if key in self._items:
+                self._items.move_to_end(key)
+                return self._items[key]
+        value = compute()
+        with self._lock:
+            self._items[key] = value
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+        return value
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+
+    def __len__(self) -> int:
+        return len(self._items)

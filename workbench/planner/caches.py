@@ -1,0 +1,70 @@
+"""What the pipeline keeps between plans: the results that depend on the path, not its timing.
+
+A replanning session asks again and again for one path: a payload or η₁ slider moves the timing,
+and a drag moves one leg of a loading cycle, not the others. :class:`PlanCaches` keeps, per robot
+and waypoints, the joint path (IK), its clearance against the scene, its rows' raw material on the
+grid (:class:`~workbench.planner.problem.PathOnGrid`, per payload too) and the task's references.
+
+Entries are keyed by the identity of the robot and path objects they were computed from and
+hold those objects, so no other object can take their ``id`` while the entry lives.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Hashable
+from typing import TypeVar
+
+import numpy as np
+
+from workbench.clearance import ClearanceReport, path_clearance
+from workbench.memo import LruCache
+from workbench.path import JointPath, joint_path
+from workbench.planner.objective import REFERENCE_GRID, Reference
+from workbench.planner.problem import PathOnGrid, path_on_grid
+from workbench.request import PlanRequest
+from workbench.robot import RobotModel
+from workbench.worksite import Scene
+
+V = TypeVar("V")
+
+
+class PlanCaches:
+    """The per-path results of recent plans (``size`` of each kind). Thread-safe."""
+
+    def __init__(self, size: int = 64) -> None:
+        self._paths: LruCache[tuple[tuple, JointPath]] = LruCache(size)
+        self._clearances: LruCache[tuple[tuple, ClearanceReport]] = LruCache(size)
+        self._grids: LruCache[tuple[tuple, PathOnGrid]] = LruCache(size)
+        self._references: LruCache[tuple[tuple, Reference]] = LruCache(size)
+
+    @staticmethod
+    def _kept(cache: LruCache, held: tuple, key: Hashable, compute: Callable[[], V]) -> V:
+        """``compute()`` kept under ``key`` and the identities of the ``held`` objects."""
+        return cache.get((tuple(map(id, held)), key), lambda: (held, compute()))[1]
+
+    def joint_path(self, robot: RobotModel, waypoints: tuple) -> JointPath:
+        """:func:`~workbench.path.joint_path` of the waypoints (a :class:`PathError` is not kept)."""
+        return self._kept(self._paths, (robot,), waypoints, lambda: joint_path(robot, np.array(waypoints)))
+
+    def clearance(self, robot: RobotModel, scene: Scene | None, path: JointPath) -> ClearanceReport:
+        """:func:`~workbench.clearance.path_clearance` of the path in the scene."""
+        return self._kept(self._clearances, (robot, path), scene, lambda: path_clearance(robot, scene, path))
+
+    def on_grid(self, robot: RobotModel, path: JointPath, grid: int, payload_kg: float) -> PathOnGrid:
+        """:func:`~workbench.planner.problem.path_on_grid` of the path with the payload (kg)."""
+        return self._kept(self._grids, (robot, path), (grid, payload_kg),
+                          lambda: path_on_grid(robot, path, grid, payload_kg))
+
+    def reference(self, robot: RobotModel, request: PlanRequest, compute: Callable[[], Reference]) -> Reference:
+        """The task's references, from ``compute()`` on a miss: they depend on the path, the limits and
+        the settings, not on the payload, η₁ or the pump's power."""
+        d = request.to_dict()
+        keep = ("waypoints", "limits", "gravity", "ignore_torque", "energy", "hydraulics")
+        task = json.dumps({k: d[k] for k in keep}, sort_keys=True)
+        return self._kept(self._references, (robot,), (task, min(request.grid, REFERENCE_GRID)), compute)
+
+    def clear(self) -> None:
+        """Forget everything (a cold start)."""
+        for cache in (self._paths, self._clearances, self._grids, self._references):
+            cache.clear()
