@@ -66,7 +66,7 @@ def test_four_bar_closes_and_is_continuous_over_the_bucket_range():
     m = _model()
     lim = robot().limits
     q3 = np.linspace(lim.lower[2], lim.upper[2], 20001)
-    b, d, _, _ = m._four_bar(q3)
+    b, d, _, _ = (np.stack([x.real, x.imag], axis=1) for x in m._four_bar(q3))  # (K, 2) of (x, z)
     np.testing.assert_allclose(np.linalg.norm(d - m.guide_pivot, axis=1), m.guide_link_m, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(d - b, axis=1), m.bucket_link_m, atol=1e-12)
     # continuity: D moves by at most its speed bound times the step (no branch jump)

@@ -91,15 +91,20 @@ class Pump:
         return float(self.work_modes[self.default_mode])
 
 
-def _rot(phi: npt.NDArray[np.float64], p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """Planar point(s) p (…, 2) turned by angles phi (…): shape (…, 2)."""
-    c, s = np.cos(phi), np.sin(phi)
-    return np.stack([c * p[..., 0] - s * p[..., 1], s * p[..., 0] + c * p[..., 1]], axis=-1)
+def _c(p: npt.NDArray[np.float64]) -> complex:
+    """A planar point (x, z) as the complex number x + i·z: turning by φ is a product with e^{iφ},
+    turning by +90° one with i, and the dot product of a and b is Re(a·conj(b))."""
+    return complex(p[0], p[1])
 
 
-def _perp(p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-    """p (…, 2) turned by +90°."""
-    return np.stack([-p[..., 1], p[..., 0]], axis=-1)
+def _dot(a: npt.NDArray[np.complex128], b: npt.NDArray[np.complex128]) -> npt.NDArray[np.float64]:
+    """Dot products of planar vectors given as complex numbers (…)."""
+    return a.real * b.real + a.imag * b.imag
+
+
+def _xz(p: npt.NDArray[np.complex128]) -> npt.NDArray[np.float64]:
+    """Complex points (…) as (…, 2) of (x, z)."""
+    return np.stack([p.real, p.imag], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -173,47 +178,49 @@ class HydraulicModel:
     # ------------------------------------------------------------------ geometry
 
     def _four_bar(self, q3: npt.NDArray[np.float64]):
-        """Bucket linkage for bucket angles q3 (K,): B, D and dB/dq3, dD/dq3 (each (K, 2), arm frame).
+        """Bucket linkage for bucket angles q3 (K,): B, D and dB/dq3, dD/dq3 (each (K,) complex x + i·z,
+        arm frame).
 
         Raises:
             HydraulicsError: the two links' circles do not meet (the linkage cannot close).
         """
-        b = self.bucket_joint + _rot(q3, self.bucket_pin)
-        db = _perp(b - self.bucket_joint)
-        u = b - self.guide_pivot
-        d = np.linalg.norm(u, axis=-1)
+        joint, guide = _c(self.bucket_joint), _c(self.guide_pivot)
+        b = joint + _c(self.bucket_pin) * np.exp(1j * q3)
+        db = 1j * (b - joint)
+        u = b - guide
+        d = np.abs(u)
         lg, lb = self.guide_link_m, self.bucket_link_m
         a = (lg**2 - lb**2 + d**2) / (2 * d)
         h2 = lg**2 - a**2
         if np.any(~(h2 > 0)):
             bad = np.degrees(q3[~(h2 > 0)][0])
             raise HydraulicsError(f"the bucket linkage cannot close at bucket angle {bad:.2f} deg")
-        e = u / d[:, None]
-        dpt = self.guide_pivot + a[:, None] * e + (self.branch * np.sqrt(h2))[:, None] * _perp(e)
+        e = u / d
+        dpt = guide + (a + 1j * self.branch * np.sqrt(h2)) * e
         # D turns about C: dD = ω (D − C)⊥, and |D − B| is constant: (D − B)·(dD − dB) = 0.
-        rc = _perp(dpt - self.guide_pivot)
-        omega = np.sum((dpt - b) * db, axis=-1) / np.sum((dpt - b) * rc, axis=-1)
-        return b, dpt, db, omega[:, None] * rc
+        rc = 1j * (dpt - guide)
+        omega = _dot(dpt - b, db) / _dot(dpt - b, rc)
+        return b, dpt, db, omega * rc
 
-    def _vectors(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        """Per cylinder, pin-to-pin vector (K, 3, 2) and its derivative w.r.t. its joint angle."""
+    def _vectors(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.complex128], npt.NDArray[np.complex128]]:
+        """Per cylinder, pin-to-pin vector (K, 3) (complex x + i·z) and its derivative w.r.t. its joint angle."""
         q = _as_joint_array(q, "q")
-        vec, dvec = np.empty((len(q), 3, 2)), np.empty((len(q), 3, 2))
-        rod = _rot(q[:, 0], self.boom_rod_pin)
-        vec[:, 0] = self.boom_pivot + rod - self.boom_base_pin
-        dvec[:, 0] = _perp(rod)
-        tail = _rot(q[:, 1], self.arm_rod_pin)
-        vec[:, 1] = self.arm_joint + tail - self.arm_base_pin
-        dvec[:, 1] = _perp(tail)
+        vec, dvec = np.empty((len(q), 3), complex), np.empty((len(q), 3), complex)
+        rod = _c(self.boom_rod_pin) * np.exp(1j * q[:, 0])
+        vec[:, 0] = _c(self.boom_pivot) + rod - _c(self.boom_base_pin)
+        dvec[:, 0] = 1j * rod
+        tail = _c(self.arm_rod_pin) * np.exp(1j * q[:, 1])
+        vec[:, 1] = _c(self.arm_joint) + tail - _c(self.arm_base_pin)
+        dvec[:, 1] = 1j * tail
         _, dpt, _, ddpt = self._four_bar(q[:, 2])
-        vec[:, 2] = dpt - self.bucket_base_pin
+        vec[:, 2] = dpt - _c(self.bucket_base_pin)
         dvec[:, 2] = ddpt
         return vec, dvec
 
     def lengths(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Pin-to-pin cylinder lengths L (K, 3) in metres for joint angles q (K, 3) in radians."""
         vec, _ = self._vectors(q)
-        return np.linalg.norm(vec, axis=-1)
+        return np.abs(vec)
 
     def moment_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Moment arms r_i = dL_i/dq_i (K, 3) in m/rad for q (K, 3) rad; L_i depends on q_i only."""
@@ -222,30 +229,31 @@ class HydraulicModel:
     def geometry(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
         """:meth:`lengths`, :meth:`moment_arms` and :meth:`flow_arms` (each (K, 3)) from one pass over the pins."""
         vec, dvec = self._vectors(q)
-        length = np.linalg.norm(vec, axis=-1)
-        arms = np.sum(vec * dvec, axis=-1) / length
+        length = np.abs(vec)
+        arms = _dot(vec, dvec) / length
         return length, arms, arms
 
     def pins(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """Pin positions for drawing: (K, 3, 2, 2) = per cylinder, its (base, rod end) pins'
         (x, z) in ``base_link`` (m), for q (K, 3) rad. The bucket cylinder's rod end is D."""
         q = _as_joint_array(q, "q")
-        phi1, phi2 = q[:, 0], q[:, 0] + q[:, 1]
-        arm_origin = self.boom_pivot + _rot(phi1, self.arm_joint)
+        turn1, turn2 = np.exp(1j * q[:, 0]), np.exp(1j * (q[:, 0] + q[:, 1]))
+        pivot = _c(self.boom_pivot)
+        arm_origin = pivot + _c(self.arm_joint) * turn1
 
         def from_boom(p):
-            return self.boom_pivot + _rot(phi1, p)
+            return _xz(pivot + p * turn1)
 
         def from_arm(p):
-            return arm_origin + _rot(phi2, p)
+            return _xz(arm_origin + p * turn2)
 
         _, dpt, _, _ = self._four_bar(q[:, 2])
         out = np.empty((len(q), 3, 2, 2))
         out[:, 0, 0] = self.boom_base_pin
-        out[:, 0, 1] = from_boom(self.boom_rod_pin)
-        out[:, 1, 0] = from_boom(self.arm_base_pin)
-        out[:, 1, 1] = from_arm(self.arm_rod_pin)
-        out[:, 2, 0] = from_arm(self.bucket_base_pin)
+        out[:, 0, 1] = from_boom(_c(self.boom_rod_pin))
+        out[:, 1, 0] = from_boom(_c(self.arm_base_pin))
+        out[:, 1, 1] = from_arm(_c(self.arm_rod_pin))
+        out[:, 2, 0] = from_arm(_c(self.bucket_base_pin))
         out[:, 2, 1] = from_arm(dpt)
         return out
 
