@@ -10,7 +10,9 @@ import pytest
 import trimesh
 
 import workbench.clearance as clearance
-from workbench.clearance import arm_geometry, clearance_of_configurations, path_clearance, path_samples
+import workbench.clearance_geometry as clearance_geometry
+from workbench.clearance import clearance_of_configurations, path_clearance, path_samples
+from workbench.clearance_geometry import arm_geometry
 from workbench.kinematics import link_frames
 from workbench.path import joint_path
 from workbench.planner.caches import PlanCaches
@@ -35,7 +37,7 @@ def test_trimesh_box_distance_agrees_with_the_analytic_one_at_seeded_points():
     for trial in range(5):
         box = SolidBox("b", "keep-out", tuple(rng.uniform(-2, 2, 3)), tuple(rng.uniform(0.05, 2.0, 3)),
                        float(rng.uniform(-math.pi, math.pi)))
-        obstacle = clearance._box_obstacle(box)
+        obstacle = clearance_geometry._box_obstacle(box)
         points = np.asarray(box.center) + rng.uniform(-2.5, 2.5, (400, 3))
         found = -trimesh.proximity.signed_distance(obstacle.mesh, points)
         assert found == pytest.approx(_box_distance(points, box), abs=1e-9), trial
