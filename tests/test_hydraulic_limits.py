@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from _core import lift, random_waypoints, robot
 
-from workbench.hydraulics import hydraulic_state
+from workbench.hydraulic_state import hydraulic_state
 from workbench.path import joint_path
 from workbench.planner import banded_backend, clarabel_backend
 from workbench.planner.problem import PowerModel, build_problem

@@ -11,7 +11,9 @@ import pytest
 import yaml
 from _core import robot
 
-from workbench.hydraulics import HydraulicsError, hydraulic_energy, hydraulic_state, load_hydraulics
+from workbench.hydraulic_state import hydraulic_energy, hydraulic_state
+from workbench.hydraulics import HydraulicsError
+from workbench.hydraulics_yaml import load_hydraulics
 from workbench.robot import DEFAULT_URDF
 
 DESCRIPTION = DEFAULT_URDF.parent

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from _core import lift, random_waypoints, robot
 
-from workbench.hydraulics import hydraulic_state
+from workbench.hydraulic_state import hydraulic_state
 from workbench.path import joint_path
 from workbench.planner.pipeline import plan
 from workbench.planner.problem import build_problem

@@ -212,7 +212,7 @@ def manual_baseline(request: PlanRequest, robot: RobotModel, fraction: float = D
     :class:`~workbench.path.PathError` for a path that cannot be built (the plan says the same).
     """
     from workbench.dynamics import dynamics_of
-    from workbench.hydraulics import hydraulic_state
+    from workbench.hydraulic_state import hydraulic_state
     from workbench.path import joint_path
     from workbench.planner.cycle import LEG_NAMES, CycleMetrics, cycle_legs
     from workbench.planner.objective import MEASURE_KEYS, energy_measures

@@ -1,4 +1,5 @@
-"""Hydraulic cylinders and pump of the excavator: lengths, moment arms, pressures, flows, power.
+"""Hydraulic cylinders and pump of the excavator, and the arm's pin geometry: cylinder lengths and
+moment arms from the joint angles.
 
 The arm moves in the x–z plane of ``base_link``. Each cylinder drives one joint and
 its length depends on that joint's angle only: the boom cylinder runs from the upper
@@ -9,22 +10,17 @@ position comes from intersecting the two links' circles. Angles in radians, leng
 in metres, forces in newtons, pressures in pascals, flows in m³/s, power in watts.
 
 The numbers live in ``robot_description/hydraulics.yaml`` (written by
-``robot_description/generate.py``). Nothing here imports a solver.
+``robot_description/generate.py``), read by :mod:`workbench.hydraulics_yaml`; the pressures,
+flows and pump power along a trajectory are :mod:`workbench.hydraulic_state`'s. Nothing here
+imports a solver.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
-import yaml
-
-DEFAULT_HYDRAULICS = Path(__file__).resolve().parent.parent / "robot_description" / "hydraulics.yaml"
-CYLINDER_NAMES = ("boom_cylinder", "arm_cylinder", "bucket_cylinder")
-JOINT_NAMES = ("boom_joint", "arm_joint", "bucket_joint")
 
 
 class HydraulicsError(ValueError):
@@ -263,218 +259,3 @@ def _as_joint_array(x: npt.ArrayLike, name: str) -> npt.NDArray[np.float64]:
     if x.ndim != 2 or x.shape[1] != 3:
         raise ValueError(f"{name} must have shape (K, 3), got {x.shape}")
     return x
-
-
-# ---------------------------------------------------------------------- loading
-
-
-def _point(entry, frame: str, where: str) -> npt.NDArray[np.float64]:
-    if not isinstance(entry, dict) or entry.get("frame") != frame:
-        raise HydraulicsError(f"{where} must be {{frame: {frame}, xz: [x, z]}}, got {entry!r}")
-    xz = entry.get("xz")
-    if not isinstance(xz, list) or len(xz) != 2 or not all(isinstance(v, (int, float)) for v in xz):
-        raise HydraulicsError(f"{where}.xz must be two numbers, got {xz!r}")
-    return np.array(xz, float)
-
-
-def _positive(mapping: dict, key: str, where: str) -> float:
-    value = mapping.get(key) if isinstance(mapping, dict) else None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-        raise HydraulicsError(f"{where}.{key} must be a positive number, got {value!r}")
-    return float(value)
-
-
-def load_hydraulics(path: Path | None = None) -> HydraulicModel:
-    """Read ``hydraulics.yaml`` (default: ``robot_description/hydraulics.yaml``).
-
-    Raises:
-        HydraulicsError: the file is missing, not YAML, or a field is absent or invalid
-            (the message names the file and the field).
-    """
-    path = Path(path) if path is not None else DEFAULT_HYDRAULICS
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise HydraulicsError(f"{path}: cannot read hydraulics ({exc})") from exc
-    try:
-        return _parse(doc)
-    except HydraulicsError as exc:
-        raise HydraulicsError(f"{path}: {exc}") from None
-
-
-def _parse(doc) -> HydraulicModel:
-    if not isinstance(doc, dict):
-        raise HydraulicsError("the top level must be a mapping with joints, cylinders and pump")
-    for key in ("joints", "cylinders", "pump"):
-        if not isinstance(doc.get(key), dict):
-            raise HydraulicsError(f"missing or invalid section {key!r}")
-    joints = doc["joints"]
-    parents = {"boom_joint": "base_link", "arm_joint": "boom", "bucket_joint": "arm"}
-    origin = {j: _point(joints.get(j), f, f"joints.{j}") for j, f in parents.items()}
-    cyl_doc = doc["cylinders"]
-    if tuple(cyl_doc) != CYLINDER_NAMES:
-        raise HydraulicsError(f"cylinders must be {list(CYLINDER_NAMES)} in that order, got {list(cyl_doc)}")
-    cylinders = []
-    for name, joint in zip(CYLINDER_NAMES, JOINT_NAMES):
-        c = cyl_doc[name]
-        where = f"cylinders.{name}"
-        if not isinstance(c, dict) or c.get("joint") != joint:
-            raise HydraulicsError(f"{where}.joint must be {joint!r}")
-        cyl = Cylinder(
-            name=name,
-            joint=joint,
-            **{k: _positive(c, k, where) for k in ("bore_m", "rod_m", "retracted_m", "stroke_m")},
-        )
-        if cyl.rod_m >= cyl.bore_m:
-            raise HydraulicsError(f"{where}: rod_m ({cyl.rod_m}) must be smaller than bore_m ({cyl.bore_m})")
-        cylinders.append(cyl)
-    boom, arm, bucket = (cyl_doc[n] for n in CYLINDER_NAMES)
-    linkage = bucket.get("linkage")
-    where = "cylinders.bucket_cylinder.linkage"
-    if not isinstance(linkage, dict):
-        raise HydraulicsError(f"{where} is missing")
-    if bucket.get("rod_pin") != {"frame": "linkage"}:
-        raise HydraulicsError("cylinders.bucket_cylinder.rod_pin must be {frame: linkage}")
-    branch = linkage.get("branch")
-    if branch not in (-1, 1) or isinstance(branch, bool):
-        raise HydraulicsError(f"{where}.branch must be -1 or 1, got {branch!r}")
-
-    pump_doc = doc["pump"]
-    modes = pump_doc.get("work_modes_w")
-    if not isinstance(modes, dict) or not modes:
-        raise HydraulicsError("pump.work_modes_w must map mode names to power (W)")
-    work_modes = {str(k): _positive(modes, k, "pump.work_modes_w") for k in modes}
-    default = pump_doc.get("default_mode")
-    if default not in work_modes:
-        raise HydraulicsError(f"pump.default_mode {default!r} is not one of {list(work_modes)}")
-    margin = pump_doc.get("margin_pa")
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or margin < 0:
-        raise HydraulicsError(f"pump.margin_pa must be a number >= 0, got {margin!r}")
-    pump = Pump(
-        max_flow_m3s=_positive(pump_doc, "max_flow_m3s", "pump"),
-        relief_pa=_positive(pump_doc, "relief_pa", "pump"),
-        margin_pa=float(margin),
-        work_modes=work_modes,
-        default_mode=default,
-    )
-    return HydraulicModel(
-        cylinders=tuple(cylinders),
-        pump=pump,
-        boom_pivot=origin["boom_joint"],
-        arm_joint=origin["arm_joint"],
-        bucket_joint=origin["bucket_joint"],
-        boom_base_pin=_point(boom.get("base_pin"), "base_link", "cylinders.boom_cylinder.base_pin"),
-        boom_rod_pin=_point(boom.get("rod_pin"), "boom", "cylinders.boom_cylinder.rod_pin"),
-        arm_base_pin=_point(arm.get("base_pin"), "boom", "cylinders.arm_cylinder.base_pin"),
-        arm_rod_pin=_point(arm.get("rod_pin"), "arm", "cylinders.arm_cylinder.rod_pin"),
-        bucket_base_pin=_point(bucket.get("base_pin"), "arm", "cylinders.bucket_cylinder.base_pin"),
-        guide_pivot=_point(linkage.get("guide_pivot"), "arm", f"{where}.guide_pivot"),
-        bucket_pin=_point(linkage.get("bucket_pin"), "bucket", f"{where}.bucket_pin"),
-        guide_link_m=_positive(linkage, "guide_link_m", where),
-        bucket_link_m=_positive(linkage, "bucket_link_m", where),
-        branch=int(branch),
-    )
-
-
-# ---------------------------------------------------------------------- state
-
-
-class PumpCircuit(Protocol):
-    """What the pump feeds, one actuator per joint (the arm's cylinders; on the machine the swing
-    motor too): what the hydraulic rows, the verification and :func:`hydraulic_state` need.
-    Arrays are in joint order, q (K, n) in rad."""
-
-    @property
-    def pump(self) -> Pump: ...
-
-    @property
-    def actuator_names(self) -> tuple[str, ...]: ...
-
-    @property
-    def cap_areas(self) -> npt.NDArray[np.float64]: ...
-
-    @property
-    def rod_areas(self) -> npt.NDArray[np.float64]: ...
-
-    @property
-    def relief_pa(self) -> npt.NDArray[np.float64]: ...
-
-    def lengths(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
-
-    def moment_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
-
-    def flow_arms(self, q: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
-
-    def geometry(self, q: npt.ArrayLike) -> tuple[npt.NDArray[np.float64], ...]:
-        """(lengths, moment arms, flow arms), each (K, n), in one pass."""
-        ...
-
-
-@dataclass(frozen=True)
-class HydraulicState:
-    """Cylinder and pump quantities along a trajectory: K samples, n actuators (the three
-    cylinders; on the machine the swing motor first, whose column has unit area: its length is
-    the swing angle (rad), its speed and flow its oil flow (m³/s), its force its pressure (Pa)).
-
-    Attributes:
-        length: (K, n) pin-to-pin lengths (m).
-        speed: (K, n) dL/dt = r·q̇ (m/s), positive extending.
-        force: (K, n) F = τ/r (N), positive pushes the rod out.
-        cap_pressure: (K, n) F/A_cap where F ≥ 0, else 0 (Pa).
-        rod_pressure: (K, n) −F/A_rod where F < 0, else 0 (Pa).
-        flow: (K, n) flow into the cylinder's inlet (m³/s): A_cap·v extending, A_rod·|v| retracting.
-        pump_pressure: (K,) margin + the largest inlet pressure of a moving cylinder (cap side
-            when extending, rod side when retracting); the margin alone when none moves (Pa).
-        pump_flow: (K,) Σ flow (m³/s).
-        pump_power: (K,) pump_pressure × pump_flow (W).
-    """
-
-    length: npt.NDArray[np.float64]
-    speed: npt.NDArray[np.float64]
-    force: npt.NDArray[np.float64]
-    cap_pressure: npt.NDArray[np.float64]
-    rod_pressure: npt.NDArray[np.float64]
-    flow: npt.NDArray[np.float64]
-    pump_pressure: npt.NDArray[np.float64]
-    pump_flow: npt.NDArray[np.float64]
-    pump_power: npt.NDArray[np.float64]
-
-
-def hydraulic_state(model: PumpCircuit, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike) -> HydraulicState:
-    """Cylinder and pump state for joint angles q (K, n) rad, velocities qd (K, n) rad/s and
-    joint torques tau (K, n) N·m (gravity included: the cylinders carry everything); n = 3
-    for the arm's :class:`HydraulicModel`, 4 for the machine's
-    :class:`~workbench.machine_hydraulics.MachineHydraulics` (the swing motor first)."""
-    q, qd, tau = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, tau))
-    if qd.shape != q.shape or tau.shape != q.shape:
-        raise ValueError(f"q, qd and tau must have the same shape, got {q.shape}, {qd.shape}, {tau.shape}")
-    length, arms, flow_arms = model.geometry(q)
-    speed = flow_arms * qd
-    force = tau / arms
-    cap_area, rod_area = model.cap_areas, model.rod_areas
-    cap_pressure = np.where(force >= 0, force / cap_area, 0.0)
-    rod_pressure = np.where(force < 0, -force / rod_area, 0.0)
-    flow = np.where(speed > 0, cap_area * speed, np.where(speed < 0, rod_area * -speed, 0.0))
-    inlet = np.where(speed > 0, cap_pressure, np.where(speed < 0, rod_pressure, 0.0))
-    pump_pressure = model.pump.margin_pa + inlet.max(axis=1)
-    pump_flow = flow.sum(axis=1)
-    return HydraulicState(
-        length=length,
-        speed=speed,
-        force=force,
-        cap_pressure=cap_pressure,
-        rod_pressure=rod_pressure,
-        flow=flow,
-        pump_pressure=pump_pressure,
-        pump_flow=pump_flow,
-        pump_power=pump_pressure * pump_flow,
-    )
-
-
-def hydraulic_energy(state: HydraulicState, t: npt.ArrayLike) -> float:
-    """Pump energy ∫ pump_power dt (J) over sample times t (K,) s, by the trapezoid rule."""
-    t = np.asarray(t, float)
-    p = state.pump_power
-    if t.shape != p.shape:
-        raise ValueError(f"t must have shape {p.shape}, got {t.shape}")
-    return float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t)))

@@ -24,7 +24,9 @@ import numpy.typing as npt
 import yaml
 import yourdfpy
 
-from workbench.hydraulics import HydraulicModel, PumpCircuit, load_hydraulics
+from workbench.hydraulic_state import PumpCircuit
+from workbench.hydraulics import HydraulicModel
+from workbench.hydraulics_yaml import load_hydraulics
 from workbench.machine_hydraulics import MachineHydraulics
 from workbench.swing_drive import SWING_JOINT, SwingDriveError, SwingMotor, load_swing_motor
 

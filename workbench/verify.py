@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from workbench.dynamics import Gravity, dynamics_of
-from workbench.hydraulics import PumpCircuit, hydraulic_state
+from workbench.hydraulic_state import PumpCircuit, hydraulic_state
 from workbench.kinematics import machine_tip_pose, tip_pose
 from workbench.path import ArcLengthCurve
 from workbench.robot import JointLimits, RobotModel, has_swing

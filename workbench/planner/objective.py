@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.dynamics import RobotDynamics
-from workbench.hydraulics import HydraulicState, hydraulic_energy
+from workbench.hydraulic_state import HydraulicState, hydraulic_energy
 from workbench.robot import RobotModel
 from workbench.trajectory import Samples
 
