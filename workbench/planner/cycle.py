@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from workbench.hydraulics import HydraulicState
+from workbench.hydraulic_state import HydraulicState
 from workbench.path import PathError
 from workbench.request import PlanRequest, RequestError
 from workbench.robot import RobotModel, machine_of
