@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from workbench.request import PlanRequest, RequestError
-from workbench.hydraulics import HydraulicState, PumpCircuit, hydraulic_state
+from workbench.hydraulic_state import HydraulicState, PumpCircuit, hydraulic_state
 from workbench.path import JointPath, PathError
 from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, scp
 from workbench.planner.objective import (
