@@ -59,7 +59,7 @@ def pressure_rows(dyn_mid: PathDynamics, arms: npt.NDArray[np.float64], cap: np.
 def flow_per_speed(dq: npt.NDArray[np.float64], flow_arms: npt.NDArray[np.float64], cap: np.ndarray,
                    rod: np.ndarray) -> npt.NDArray[np.float64]:
     """V = Σᵢ Aᵢ|kᵢ| (K,), the pump flow per unit ṡ (m³), from q' and the inlet speeds per joint
-    speed (K, n) (a cylinder's moment arm r: see :meth:`~workbench.hydraulics.PumpCircuit.flow_arms`)."""
+    speed (K, n) (a cylinder's moment arm r: see :meth:`~workbench.hydraulic_state.PumpCircuit.flow_arms`)."""
     k = flow_arms * dq
     return (inlet_areas(cap, rod, k) * np.abs(k)).sum(axis=1)
 

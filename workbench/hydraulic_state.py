@@ -81,7 +81,7 @@ class HydraulicState:
 def hydraulic_state(model: PumpCircuit, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike) -> HydraulicState:
     """Cylinder and pump state for joint angles q (K, n) rad, velocities qd (K, n) rad/s and
     joint torques tau (K, n) N·m (gravity included: the cylinders carry everything); n = 3
-    for the arm's :class:`HydraulicModel`, 4 for the machine's
+    for the arm's :class:`~workbench.hydraulics.HydraulicModel`, 4 for the machine's
     :class:`~workbench.machine_hydraulics.MachineHydraulics` (the swing motor first)."""
     q, qd, tau = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, tau))
     if qd.shape != q.shape or tau.shape != q.shape:

@@ -1,8 +1,8 @@
 """The pump's four consumers on the machine: the swing motor and the arm's three cylinders.
 
-:class:`MachineHydraulics` is a :class:`~workbench.hydraulics.PumpCircuit` over the joints of
+:class:`MachineHydraulics` is a :class:`~workbench.hydraulic_state.PumpCircuit` over the joints of
 :func:`~workbench.robot.load_machine` (swing, boom, arm, bucket), so the hydraulic rows of the
-planner, the verification and :func:`~workbench.hydraulics.hydraulic_state` take it as they
+planner, the verification and :func:`~workbench.hydraulic_state.hydraulic_state` take it as they
 take the arm's cylinders. The motor enters as a cylinder of unit area (1 m²) whose moment arm
 is its torque per pascal, ``D·i·η_m/(2π)`` (m³/rad): its "force" τ/r is then the pressure
 across it, and its inlet speed is its oil per radian of swing, ``D·i/(2π·η_v)``, so the pump

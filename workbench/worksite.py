@@ -2,7 +2,7 @@
 
 Plain frozen data (hashable, so a :class:`~workbench.request.PlanRequest` holding one stays
 hashable); :meth:`PlanRequest.validate <workbench.request.PlanRequest.validate>` checks the
-ranges (:data:`SCENE_RANGES`), :mod:`workbench.clearance` turns it into trimesh boxes, and
+ranges (:data:`SCENE_RANGES`), :mod:`workbench.clearance_geometry` turns it into trimesh boxes, and
 :mod:`workbench.app.scene` draws the same boxes. Everything is in ``base_link`` metres
 (x forward, y left, z up; the tracks stand on z = 0) and radians.
 

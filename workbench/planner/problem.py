@@ -281,7 +281,7 @@ class PathOnGrid:
 
 @dataclass(frozen=True)
 class CircuitArms:
-    """The pump circuit's arms along a path (:class:`~workbench.hydraulics.PumpCircuit`).
+    """The pump circuit's arms along a path (:class:`~workbench.hydraulic_state.PumpCircuit`).
 
     Attributes:
         moment_mid: (N, n) moment arms at the segments' midpoints (m: force × arm = torque).
