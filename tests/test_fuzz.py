@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from workbench import cli
-from workbench.request import MAX_QUOTE
+from workbench.request_errors import MAX_QUOTE
 from workbench.scenario import BUILTIN_SCENARIOS
 
 settings.register_profile("ci", max_examples=150, derandomize=True, deadline=None, print_blob=True,

@@ -7,7 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from workbench.request import EFFECTIVELY_ABSENT, LIMIT_RANGES, MAX_QUOTE, RANGES, RequestError, shorten
+from workbench.request import EFFECTIVELY_ABSENT, LIMIT_RANGES, RANGES, RequestError
+from workbench.request_errors import MAX_QUOTE, shorten
 from workbench.robot import load_robot
 from workbench.worksite import DigArea, Ground, KeepOut, Scene, Truck, TruckBed
 from workbench.scenario import BUILTIN_SCENARIOS, load_scenario, parse_scenario

@@ -25,7 +25,8 @@ import numpy as np
 
 from workbench.output_paths import check_new_directory, check_output_dir, check_writable
 from workbench.planner import BACKENDS, DEFAULT_BACKEND
-from workbench.request import ENERGY_MEASURES, GRAVITY_SETTINGS, JERK_METHODS, PlanRequest, RequestError, shorten
+from workbench.request import ENERGY_MEASURES, GRAVITY_SETTINGS, JERK_METHODS, PlanRequest, RequestError
+from workbench.request_errors import shorten
 from workbench.scenario import load_scenario
 from workbench.work_bounds import MAX_SWEEP_VALUES, MAX_SWEEP_WORKERS, REPLAY_FPS_RANGE
 

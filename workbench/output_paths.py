@@ -13,7 +13,8 @@ import os
 import tempfile
 from pathlib import Path
 
-from workbench.request import RequestError, shorten
+from workbench.request import RequestError
+from workbench.request_errors import shorten
 
 
 def _refuse_path(option: str, path: Path, why: str) -> RequestError:

@@ -3,16 +3,17 @@
 :meth:`PlanRequest.validate` is the one validation contract for every entry point
 (the Python API as much as the CLI and the GUI): types as well as ranges
 (:data:`RANGES`, :data:`LIMIT_RANGES`, the choices :data:`GRAVITY_SETTINGS`,
-:data:`JERK_METHODS`, :data:`ENERGY_MEASURES`). Every refusal is a
-:class:`RequestError` naming the field and quoting the value shortened to
-:data:`MAX_QUOTE` characters. Scenario files are decoded into a request by
-:mod:`workbench.scenario`.
+:data:`JERK_METHODS`, :data:`ENERGY_MEASURES`; the waypoints within
+:data:`~workbench.worksite.COORDINATE_RANGE_M` and :data:`~workbench.worksite.PITCH_RANGE_RAD`;
+the ``scene`` by :mod:`workbench.worksite`'s checks). Every refusal is a
+:class:`RequestError` (defined in :mod:`workbench.request_errors`, imported from here) naming
+the field and quoting the value shortened to :data:`~workbench.request_errors.MAX_QUOTE`
+characters. Scenario files are decoded into a request by :mod:`workbench.scenario`.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -20,8 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from workbench.request_errors import RequestError as RequestError  # re-exported: its name for every importer
+from workbench.request_errors import _finite, _is_number, shorten
 from workbench.robot import JOINT_NAMES, MACHINE_JOINT_NAMES, JointLimits
-from workbench.worksite import DigArea, Ground, KeepOut, Scene, Truck, TruckBed, TruckCab
+from workbench.worksite import COORDINATE_RANGE_M, PITCH_RANGE_RAD, Scene, _check_scene
 
 GRAVITY_SETTINGS = ("included", "compensated")
 JERK_METHODS = ("scp", "one-pass")
@@ -56,30 +59,6 @@ EFFECTIVELY_ABSENT = 1e12
 """A limit override at or above this means "no limit": it is planned with the range's upper end
 (:data:`LIMIT_RANGES`, beyond anything this arm reaches), not handed to the solver as 1e12."""
 MAX_WAYPOINTS = 1000
-COORDINATE_RANGE_M = 100.0
-"""|x|, |y| and |z| of a waypoint, m."""
-PITCH_RANGE_RAD = 4 * math.pi
-"""|pitch| of a waypoint, rad."""
-MAX_QUOTE = 80
-"""Longest quote of a bad value in a message (characters)."""
-SCENE_RANGES: dict[str, tuple[float, float]] = {
-    "margin_m": (0.0, 1.0),
-    "height_m": (-COORDINATE_RANGE_M, COORDINATE_RANGE_M),
-    "coordinate_m": (-COORDINATE_RANGE_M, COORDINATE_RANGE_M),
-    "depth_m": (0.01, 100.0),
-    "size_m": (0.01, 100.0),
-    "floor_height_m": (0.0, 20.0),
-    "gap_m": (0.0, 20.0),
-    "yaw_rad": (-PITCH_RANGE_RAD, PITCH_RANGE_RAD),
-}
-"""Closed range of each kind of number in a ``scene`` (m, rad): positions within the waypoints' range,
-sizes from 1 cm to 100 m."""
-MAX_KEEP_OUT = 100
-"""Most keep-out boxes in a scene."""
-
-
-class RequestError(ValueError):
-    """A request or scenario file is malformed; the message names the key and value."""
 
 
 class FrozenDict(dict):
@@ -103,32 +82,6 @@ class FrozenDict(dict):
 
     def __deepcopy__(self, memo: dict) -> FrozenDict:
         return self
-
-
-def shorten(value: Any, limit: int = MAX_QUOTE) -> str:
-    """``repr(value)`` cut to ``limit`` characters (a 50 MB string is not echoed whole)."""
-    if isinstance(value, str) and len(value) > 4 * limit:
-        value = value[: 4 * limit]  # its repr is cut below anyway
-    try:
-        text = repr(value)
-    except ValueError:  # an int beyond Python's str() digit limit
-        return f"an integer of about {int(value.bit_length() * 0.30103)} digits"
-    return text if len(text) <= limit else text[: limit - 1] + "…"
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
-
-
-def _finite(v: Any) -> float | None:
-    """``v`` as a finite float, or None (not a number, a bool, NaN, ±inf, beyond float range)."""
-    if not _is_number(v):
-        return None
-    try:
-        f = float(v)
-    except (OverflowError, ValueError, TypeError):
-        return None
-    return f if math.isfinite(f) else None
 
 
 def _joint_names(joint_names: Sequence[str] | None, spatial: bool = False) -> tuple[str, ...]:
@@ -351,12 +304,6 @@ class PlanRequest:
         return replace(self, **changes)
 
 
-
-
-# ---------------------------------------------------------------------------------------------
-# The scene's checks: types and ranges, each refusal naming the field as the file writes it.
-
-
 def _plain(value: Any) -> Any:
     """``asdict`` output with tuples as lists (the JSON form)."""
     if isinstance(value, dict):
@@ -364,74 +311,3 @@ def _plain(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     return value
-
-
-def _scene_number(where: str, value: Any, kind: str) -> float:
-    lo, hi = SCENE_RANGES[kind]
-    f = _finite(value)
-    if f is None or not lo <= f <= hi:
-        raise RequestError(f"{where}: must be a finite number from {lo:g} to {hi:g}, got {shorten(value)}")
-    return f
-
-
-def _scene_vector(where: str, value: Any, n: int, kind: str) -> tuple[float, ...]:
-    if not (isinstance(value, tuple) and len(value) == n):
-        raise RequestError(f"{where}: expected {n} numbers, got {shorten(value)}")
-    return tuple(_scene_number(f"{where}[{i}]", v, kind) for i, v in enumerate(value))
-
-
-def _scene_range(where: str, value: Any) -> None:
-    lo, hi = _scene_vector(where, value, 2, "coordinate_m")
-    if not hi - lo >= SCENE_RANGES["size_m"][0]:
-        raise RequestError(f"{where}: must be [low, high] with high at least {SCENE_RANGES['size_m'][0]:g} m above low, "
-                           f"got {shorten(list(value))}")
-
-
-def _of_type(where: str, value: Any, cls: type, optional: bool = False) -> bool:
-    """Whether ``value`` is to be checked (an instance of ``cls``; None when optional is skipped)."""
-    if optional and value is None:
-        return False
-    if not isinstance(value, cls):
-        none = " or null" if optional else ""
-        raise RequestError(f"{where}: expected a {cls.__name__}{none}, got {shorten(value)}")
-    return True
-
-
-def _check_scene(scene: Any) -> None:
-    """Raise :class:`RequestError` naming the first bad field of ``scene`` (``scene.truck.bed.width_m``…)."""
-    _of_type("scene", scene, Scene)
-    _scene_number("scene.margin_m", scene.margin_m, "margin_m")
-    if _of_type("scene.ground", scene.ground, Ground, optional=True):
-        ground = scene.ground
-        _scene_number("scene.ground.height_m", ground.height_m, "height_m")
-        if _of_type("scene.ground.dig_area", ground.dig_area, DigArea, optional=True):
-            dig = ground.dig_area
-            _scene_range("scene.ground.dig_area.x_m", dig.x_m)
-            _scene_range("scene.ground.dig_area.y_m", dig.y_m)
-            _scene_number("scene.ground.dig_area.depth_m", dig.depth_m, "depth_m")
-    if _of_type("scene.truck", scene.truck, Truck, optional=True):
-        truck = scene.truck
-        _scene_vector("scene.truck.position_m", truck.position_m, 2, "coordinate_m")
-        _scene_number("scene.truck.yaw_rad", truck.yaw_rad, "yaw_rad")
-        _of_type("scene.truck.bed", truck.bed, TruckBed)
-        bed = truck.bed
-        for name in ("length_m", "width_m", "side_height_m", "wall_m"):
-            _scene_number(f"scene.truck.bed.{name}", getattr(bed, name), "size_m")
-        _scene_number("scene.truck.bed.floor_height_m", bed.floor_height_m, "floor_height_m")
-        if not 2 * bed.wall_m < min(bed.length_m, bed.width_m):
-            raise RequestError(f"scene.truck.bed.wall_m: two walls of {bed.wall_m:g} m must fit in the bed's "
-                               f"length and width, got {shorten(bed.wall_m)}")
-        if _of_type("scene.truck.cab", truck.cab, TruckCab, optional=True):
-            for name in ("length_m", "width_m", "height_m"):
-                _scene_number(f"scene.truck.cab.{name}", getattr(truck.cab, name), "size_m")
-            _scene_number("scene.truck.cab.gap_m", truck.cab.gap_m, "gap_m")
-    if not isinstance(scene.keep_out, tuple) or len(scene.keep_out) > MAX_KEEP_OUT:
-        raise RequestError(f"scene.keep_out: expected at most {MAX_KEEP_OUT} boxes, got {shorten(scene.keep_out)}")
-    for k, box in enumerate(scene.keep_out):
-        where = f"scene.keep_out[{k}]"
-        _of_type(where, box, KeepOut)
-        if not (isinstance(box.name, str) and 1 <= len(box.name) <= MAX_QUOTE):
-            raise RequestError(f"{where}.name: must be a string of 1 to {MAX_QUOTE} characters, got {shorten(box.name)}")
-        _scene_vector(f"{where}.center_m", box.center_m, 3, "coordinate_m")
-        _scene_vector(f"{where}.size_m", box.size_m, 3, "size_m")
-        _scene_number(f"{where}.yaw_rad", box.yaw_rad, "yaw_rad")

@@ -32,22 +32,18 @@ from msgspec import UNSET, UnsetType
 from workbench import request as request_module
 from workbench.request import (
     CHOICES,
-    COORDINATE_RANGE_M,
     EFFECTIVELY_ABSENT,
     LIMIT_RANGES,
     LIMIT_UNITS,
-    MAX_KEEP_OUT,
-    MAX_QUOTE,
     MAX_WAYPOINTS,
     OPTIONAL_NUMBERS,
-    PITCH_RANGE_RAD,
     RANGES,
-    SCENE_RANGES,
     PlanRequest,
     RequestError,
-    shorten,
 )
+from workbench.request_errors import MAX_QUOTE, shorten
 from workbench import worksite
+from workbench.worksite import COORDINATE_RANGE_M, MAX_KEEP_OUT, PITCH_RANGE_RAD, SCENE_RANGES
 from workbench.scenario_errors import MAX_DEPTH as MAX_DEPTH  # re-exported: the limit belongs to the file format
 from workbench.scenario_errors import Schema, decode, utf8
 

@@ -17,7 +17,8 @@ from typing import Any
 
 import msgspec
 
-from workbench.request import MAX_QUOTE, RequestError, shorten
+from workbench.request import RequestError
+from workbench.request_errors import MAX_QUOTE, shorten
 
 _ANY = msgspec.json.Decoder()  # to quote a bad value from the document as it is
 

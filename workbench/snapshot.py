@@ -27,7 +27,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from workbench.request import PlanRequest, RequestError, shorten
+from workbench.request import PlanRequest, RequestError
+from workbench.request_errors import shorten
 from workbench.work_bounds import MAX_PLAN_DURATION_S
 
 if TYPE_CHECKING:

@@ -1,10 +1,12 @@
 """The work site around the machine: the ground with its dig area, a truck, keep-out boxes.
 
 Plain frozen data (hashable, so a :class:`~workbench.request.PlanRequest` holding one stays
-hashable); :meth:`PlanRequest.validate <workbench.request.PlanRequest.validate>` checks the
-ranges (:data:`SCENE_RANGES`), :mod:`workbench.clearance_geometry` turns it into trimesh boxes, and
-:mod:`workbench.app.scene` draws the same boxes. Everything is in ``base_link`` metres
-(x forward, y left, z up; the tracks stand on z = 0) and radians.
+hashable); :func:`_check_scene`, which :meth:`PlanRequest.validate <workbench.request.PlanRequest.validate>`
+calls, checks its types and ranges (:data:`SCENE_RANGES`, :data:`MAX_KEEP_OUT`; positions within
+:data:`COORDINATE_RANGE_M`, the waypoints' range), each refusal a
+:class:`~workbench.request.RequestError` naming the field; :mod:`workbench.clearance_geometry`
+turns it into trimesh boxes, and :mod:`workbench.app.scene` draws the same boxes. Everything is
+in ``base_link`` metres (x forward, y left, z up; the tracks stand on z = 0) and radians.
 
 Every solid is a box: :meth:`Scene.boxes` lists them, each with the name a clearance message
 uses. The ground outside the dig area is four slabs around the dug-out box and one under its
@@ -20,13 +22,34 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+
+from workbench.request_errors import MAX_QUOTE, RequestError, _finite, shorten
 
 GROUND_EXTENT_M = 40.0
 """Half-width of the ground slabs around base_link (m): far beyond the arm's reach of ~3 m."""
 GROUND_THICKNESS_M = 5.0
 """Thickness of the ground slabs (m): deeper than any trench the arm reaches (1.6 m)."""
+COORDINATE_RANGE_M = 100.0
+"""|x|, |y| and |z| of a waypoint, m."""
+PITCH_RANGE_RAD = 4 * math.pi
+"""|pitch| of a waypoint, rad."""
+SCENE_RANGES: dict[str, tuple[float, float]] = {
+    "margin_m": (0.0, 1.0),
+    "height_m": (-COORDINATE_RANGE_M, COORDINATE_RANGE_M),
+    "coordinate_m": (-COORDINATE_RANGE_M, COORDINATE_RANGE_M),
+    "depth_m": (0.01, 100.0),
+    "size_m": (0.01, 100.0),
+    "floor_height_m": (0.0, 20.0),
+    "gap_m": (0.0, 20.0),
+    "yaw_rad": (-PITCH_RANGE_RAD, PITCH_RANGE_RAD),
+}
+"""Closed range of each kind of number in a ``scene`` (m, rad): positions within the waypoints' range,
+sizes from 1 cm to 100 m."""
+MAX_KEEP_OUT = 100
+"""Most keep-out boxes in a scene."""
 
 
 @dataclass(frozen=True)
@@ -205,3 +228,78 @@ def _truck_boxes(truck: Truck, ground_z: float) -> list[SolidBox]:
     x, y = truck.position_m
     return [SolidBox(name, "truck", (x + c * px - s * py, y + s * px + c * py, ground_z + pz), size, truck.yaw_rad)
             for name, (px, py, pz), size in local]
+
+
+# ---------------------------------------------------------------------------------------------
+# The scene's checks: types and ranges, each refusal naming the field as the file writes it.
+
+
+def _scene_number(where: str, value: Any, kind: str) -> float:
+    lo, hi = SCENE_RANGES[kind]
+    f = _finite(value)
+    if f is None or not lo <= f <= hi:
+        raise RequestError(f"{where}: must be a finite number from {lo:g} to {hi:g}, got {shorten(value)}")
+    return f
+
+
+def _scene_vector(where: str, value: Any, n: int, kind: str) -> tuple[float, ...]:
+    if not (isinstance(value, tuple) and len(value) == n):
+        raise RequestError(f"{where}: expected {n} numbers, got {shorten(value)}")
+    return tuple(_scene_number(f"{where}[{i}]", v, kind) for i, v in enumerate(value))
+
+
+def _scene_range(where: str, value: Any) -> None:
+    lo, hi = _scene_vector(where, value, 2, "coordinate_m")
+    if not hi - lo >= SCENE_RANGES["size_m"][0]:
+        raise RequestError(f"{where}: must be [low, high] with high at least {SCENE_RANGES['size_m'][0]:g} m above low, "
+                           f"got {shorten(list(value))}")
+
+
+def _of_type(where: str, value: Any, cls: type, optional: bool = False) -> bool:
+    """Whether ``value`` is to be checked (an instance of ``cls``; None when optional is skipped)."""
+    if optional and value is None:
+        return False
+    if not isinstance(value, cls):
+        none = " or null" if optional else ""
+        raise RequestError(f"{where}: expected a {cls.__name__}{none}, got {shorten(value)}")
+    return True
+
+
+def _check_scene(scene: Any) -> None:
+    """Raise :class:`RequestError` naming the first bad field of ``scene`` (``scene.truck.bed.width_m``…)."""
+    _of_type("scene", scene, Scene)
+    _scene_number("scene.margin_m", scene.margin_m, "margin_m")
+    if _of_type("scene.ground", scene.ground, Ground, optional=True):
+        ground = scene.ground
+        _scene_number("scene.ground.height_m", ground.height_m, "height_m")
+        if _of_type("scene.ground.dig_area", ground.dig_area, DigArea, optional=True):
+            dig = ground.dig_area
+            _scene_range("scene.ground.dig_area.x_m", dig.x_m)
+            _scene_range("scene.ground.dig_area.y_m", dig.y_m)
+            _scene_number("scene.ground.dig_area.depth_m", dig.depth_m, "depth_m")
+    if _of_type("scene.truck", scene.truck, Truck, optional=True):
+        truck = scene.truck
+        _scene_vector("scene.truck.position_m", truck.position_m, 2, "coordinate_m")
+        _scene_number("scene.truck.yaw_rad", truck.yaw_rad, "yaw_rad")
+        _of_type("scene.truck.bed", truck.bed, TruckBed)
+        bed = truck.bed
+        for name in ("length_m", "width_m", "side_height_m", "wall_m"):
+            _scene_number(f"scene.truck.bed.{name}", getattr(bed, name), "size_m")
+        _scene_number("scene.truck.bed.floor_height_m", bed.floor_height_m, "floor_height_m")
+        if not 2 * bed.wall_m < min(bed.length_m, bed.width_m):
+            raise RequestError(f"scene.truck.bed.wall_m: two walls of {bed.wall_m:g} m must fit in the bed's "
+                               f"length and width, got {shorten(bed.wall_m)}")
+        if _of_type("scene.truck.cab", truck.cab, TruckCab, optional=True):
+            for name in ("length_m", "width_m", "height_m"):
+                _scene_number(f"scene.truck.cab.{name}", getattr(truck.cab, name), "size_m")
+            _scene_number("scene.truck.cab.gap_m", truck.cab.gap_m, "gap_m")
+    if not isinstance(scene.keep_out, tuple) or len(scene.keep_out) > MAX_KEEP_OUT:
+        raise RequestError(f"scene.keep_out: expected at most {MAX_KEEP_OUT} boxes, got {shorten(scene.keep_out)}")
+    for k, box in enumerate(scene.keep_out):
+        where = f"scene.keep_out[{k}]"
+        _of_type(where, box, KeepOut)
+        if not (isinstance(box.name, str) and 1 <= len(box.name) <= MAX_QUOTE):
+            raise RequestError(f"{where}.name: must be a string of 1 to {MAX_QUOTE} characters, got {shorten(box.name)}")
+        _scene_vector(f"{where}.center_m", box.center_m, 3, "coordinate_m")
+        _scene_vector(f"{where}.size_m", box.size_m, 3, "size_m")
+        _scene_number(f"{where}.yaw_rad", box.yaw_rad, "yaw_rad")
