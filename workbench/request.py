@@ -4,7 +4,7 @@
 (the Python API as much as the CLI and the GUI): types as well as ranges
 (:data:`RANGES`, :data:`LIMIT_RANGES`, the choices :data:`GRAVITY_SETTINGS`,
 :data:`JERK_METHODS`, :data:`ENERGY_MEASURES`; the waypoints within
-:data:`~workbench.worksite.COORDINATE_RANGE_M` and :data:`~workbench.worksite.PITCH_RANGE_RAD`;
+:data:`~workbench.work_bounds.COORDINATE_RANGE_M` and :data:`~workbench.work_bounds.PITCH_RANGE_RAD`;
 the ``scene`` by :mod:`workbench.worksite`'s checks). Every refusal is a
 :class:`RequestError` (defined in :mod:`workbench.request_errors`, imported from here) naming
 the field and quoting the value shortened to :data:`~workbench.request_errors.MAX_QUOTE`
@@ -24,7 +24,8 @@ import numpy as np
 from workbench.request_errors import RequestError as RequestError  # re-exported: its name for every importer
 from workbench.request_errors import _finite, _is_number, shorten
 from workbench.robot import JOINT_NAMES, MACHINE_JOINT_NAMES, JointLimits
-from workbench.worksite import COORDINATE_RANGE_M, PITCH_RANGE_RAD, Scene, _check_scene
+from workbench.work_bounds import COORDINATE_RANGE_M, PITCH_RANGE_RAD
+from workbench.worksite import Scene, _check_scene
 
 GRAVITY_SETTINGS = ("included", "compensated")
 JERK_METHODS = ("scp", "one-pass")

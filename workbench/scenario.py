@@ -43,7 +43,8 @@ from workbench.request import (
 )
 from workbench.request_errors import MAX_QUOTE, shorten
 from workbench import worksite
-from workbench.worksite import COORDINATE_RANGE_M, MAX_KEEP_OUT, PITCH_RANGE_RAD, SCENE_RANGES
+from workbench.work_bounds import COORDINATE_RANGE_M, PITCH_RANGE_RAD
+from workbench.worksite import MAX_KEEP_OUT, SCENE_RANGES
 from workbench.scenario_errors import MAX_DEPTH as MAX_DEPTH  # re-exported: the limit belongs to the file format
 from workbench.scenario_errors import Schema, decode, utf8
 

@@ -24,6 +24,11 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+COORDINATE_RANGE_M = 100.0
+"""|x|, |y| and |z| of a waypoint (and of the scene's coordinates), m."""
+PITCH_RANGE_RAD = 4 * math.pi
+"""|pitch| of a waypoint (and the scene's yaw), rad."""
+
 MAX_PLAN_DURATION_S = 3600.0
 """Longest plan (s) the planner samples."""
 MAX_SAMPLES = 150_000

@@ -3,7 +3,7 @@
 Plain frozen data (hashable, so a :class:`~workbench.request.PlanRequest` holding one stays
 hashable); :func:`_check_scene`, which :meth:`PlanRequest.validate <workbench.request.PlanRequest.validate>`
 calls, checks its types and ranges (:data:`SCENE_RANGES`, :data:`MAX_KEEP_OUT`; positions within
-:data:`COORDINATE_RANGE_M`, the waypoints' range), each refusal a
+:data:`~workbench.work_bounds.COORDINATE_RANGE_M`, the waypoints' range), each refusal a
 :class:`~workbench.request.RequestError` naming the field; :mod:`workbench.clearance_geometry`
 turns it into trimesh boxes, and :mod:`workbench.app.scene` draws the same boxes. Everything is
 in ``base_link`` metres (x forward, y left, z up; the tracks stand on z = 0) and radians.
@@ -27,15 +27,12 @@ from typing import Any
 import numpy as np
 
 from workbench.request_errors import MAX_QUOTE, RequestError, _finite, shorten
+from workbench.work_bounds import COORDINATE_RANGE_M, PITCH_RANGE_RAD
 
 GROUND_EXTENT_M = 40.0
 """Half-width of the ground slabs around base_link (m): far beyond the arm's reach of ~3 m."""
 GROUND_THICKNESS_M = 5.0
 """Thickness of the ground slabs (m): deeper than any trench the arm reaches (1.6 m)."""
-COORDINATE_RANGE_M = 100.0
-"""|x|, |y| and |z| of a waypoint, m."""
-PITCH_RANGE_RAD = 4 * math.pi
-"""|pitch| of a waypoint, rad."""
 SCENE_RANGES: dict[str, tuple[float, float]] = {
     "margin_m": (0.0, 1.0),
     "height_m": (-COORDINATE_RANGE_M, COORDINATE_RANGE_M),
