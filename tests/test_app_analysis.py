@@ -19,6 +19,7 @@ import pytest
 from _app import TIMEOUT
 from _core import wait_until
 
+from workbench.app.analysis_process import ProcessPlanner
 from workbench.app.view import task_to_world
 from workbench.app.workbench import Workbench
 from workbench.planner.pipeline import plan
@@ -28,15 +29,26 @@ from workbench.tradeoff import FRONT_ETAS, SMALLEST_ETA, Front, front_payloads, 
 SLACK = 1e-3  # the jerk loop stops when the cost settles to 0.1 %: T and E are that close to optimal
 
 
+@pytest.fixture(scope="module")
+def analysis_process():
+    """One analysis process for the tests that read the analyses, not the process: each new one costs
+    seconds (its imports) before its first plan."""
+    planner = ProcessPlanner()
+    yield planner
+    planner.close()
+
+
 @pytest.fixture
-def make_workbench(make_workbench):
+def make_workbench(make_workbench, analysis_process):
     """The shared factory with the analyses (``analysis=True``), waiting for the first plan's fronts and jerk comparison.
 
     One front (the plan's payload) unless a test asks for the payload axis (``front_payloads``):
-    the tests of one front plan a quarter as much."""
+    the tests of one front plan a quarter as much. The analyses plan in the module's one process
+    unless a test watches the workbench's own (``own_process=True``)."""
 
-    def make(request: PlanRequest, **kwargs) -> Workbench:
-        wb = make_workbench(request, **{"analysis": True, "front_payloads": lambda kg: (kg,), **kwargs})
+    def make(request: PlanRequest, own_process: bool = False, **kwargs) -> Workbench:
+        shared = {} if own_process else {"analysis_fn": analysis_process}
+        wb = make_workbench(request, **{"analysis": True, "front_payloads": lambda kg: (kg,), **shared, **kwargs})
         assert wb.wait_analysis(TIMEOUT)
         return wb
 
@@ -209,7 +221,7 @@ def process_state(pid: int) -> str:
 
 
 def test_dragging_stops_the_analysis_process_and_the_full_plan_after_release_resumes_it(make_workbench, lift_request):
-    wb = make_workbench(lift_request.updated(grid=300, jerk=False))
+    wb = make_workbench(lift_request.updated(grid=300, jerk=False), own_process=True)
     pid = wb.analysis_planner._pid  # the process that computed the first plan's analyses
     x, z, _ = lift_request.waypoints[1]
     wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "start")
@@ -284,7 +296,7 @@ def test_an_analysis_process_killed_mid_solve_is_named_in_the_tab_and_replaced(m
     import os
     import signal
 
-    wb = make_workbench(lift_request.updated(grid=300))
+    wb = make_workbench(lift_request.updated(grid=300), own_process=True)
     wb.set_option("payload_kg", 40.0)  # a new front to compute
     assert wb.wait_idle(TIMEOUT)
 

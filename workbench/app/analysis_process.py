@@ -17,26 +17,10 @@ import time
 from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
 from concurrent.futures import TimeoutError as FuturesTimeout
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import replace
 
-from workbench.request import PlanRequest
 from workbench.planner.pipeline import PlanOutcome, PlanStatus
-
-
-_WORKER_ROBOT = None
-"""The worker process's robot model, loaded on its first plan."""
-
-
-def _plan_summary_only(request: PlanRequest, backend: str) -> PlanOutcome:
-    """Plan in the worker process and send back only what the tabs read (no samples, path or problem)."""
-    from workbench.planner.pipeline import plan
-    from workbench.robot import load_robot
-
-    global _WORKER_ROBOT
-    if _WORKER_ROBOT is None:
-        _WORKER_ROBOT = load_robot()
-    out = plan(request, _WORKER_ROBOT, backend=backend)
-    return replace(out, path=None, problem=None, b=None, trajectory=None, samples=None)
+from workbench.planner.summary import plan_summary
+from workbench.request import PlanRequest
 
 
 def _ignore_interrupt() -> None:
@@ -79,12 +63,12 @@ class ProcessPlanner:
             pool = self._pool
             assert pool is not None  # started above if there was none
             try:
-                future = pool.submit(_plan_summary_only, request, backend)
+                future = pool.submit(plan_summary, request, backend)
             except BrokenProcessPool:  # the process died since the last call: start another
                 started = self._start_process()
                 pool = self._pool
                 assert pool is not None
-                future = pool.submit(_plan_summary_only, request, backend)
+                future = pool.submit(plan_summary, request, backend)
         try:
             if started is not None:  # the process starts (about a second) without holding the lock
                 pid = started.result()
