@@ -180,14 +180,22 @@ def _cover(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return idx, nearest, gap, spread
 
 
-def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, world: np.ndarray,
+def _placed(c: np.ndarray, rot: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """(k, P, 3) points c (P, 3) of a link placed by its rotations (k, 3, 3) and origins (k, 3) (m), R c
+    summed by hand: numpy's stacked 3×3 products cost about a microsecond per matrix."""
+    return origin[:, None] + rot[:, None, :, 0] * c[:, 0, None] + rot[:, None, :, 1] * c[:, 1, None] + (
+        rot[:, None, :, 2] * c[:, 2, None])
+
+
+def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[np.ndarray, np.ndarray],
                   travel: np.ndarray, segments: np.ndarray, band: float) -> dict[int, tuple[float, int, np.ndarray, bool]]:
     """{segment: (least clearance, configuration index, sphere centre, exact)} of one part against one
     obstacle, for the segments where it is below ``band``.
 
     Args:
         hub: (K, 3) the centre of the part's bounding sphere in each configuration.
-        world: (K, P, 3) the part's sphere centres in each configuration (base_link, m).
+        pose: the part's link's rotations (K, 3, 3) and origins (K, 3) in each configuration (base_link, m);
+            its spheres are placed only where the hub is near the obstacle.
         travel: (K,) the motion bound of :func:`_motion` along the configurations (m).
         segments: (K,) the segment of each configuration.
         band: clearance beyond which nothing is measured (m).
@@ -207,13 +215,13 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, world: np.nda
     # The cover spheres' centres first: a sphere is within the box's reach only if its cover's centre is
     # within that reach plus the cover's spread (a large part beside a large box, the upper structure above
     # the ground, is then dismissed on its covers alone).
-    centres = world[ks[:, None], cover[None, :]]  # (k, C, 3), without copying every sphere
+    centres = _placed(part.centres[cover], pose[0][ks], pose[1][ks])  # (k, C, 3)
     near = np.all(np.abs((centres - offset) @ rotation) <= reach + spread[None, :, None], axis=2)
     rows = near.any(axis=1)
     ks, near = ks[rows], near[rows]
     if not len(ks):
         return {}
-    world = world[ks]
+    world = _placed(part.centres, pose[0][ks], pose[1][ks])  # (k, P, 3): every sphere, where a cover is near
     local = ((world - offset).reshape(-1, 3) @ rotation).reshape(world.shape)  # one product, not k small ones
     close = near[:, nearest] & np.all(np.abs(local) <= reach + part.radii[None, :, None], axis=2)
     if not close.any():
@@ -307,13 +315,15 @@ def clearance_of_configurations(
     band = SEARCH_BAND_M + scene.margin_m
     best: dict[tuple[int, str], Contact] = {}
     for part, swung in ((part, swung) for part in geometry.parts for swung in (False, True)):
+        against = [obstacle for obstacle in obstacles if obstacle.swings == swung
+                   and not (obstacle.own_machine and part.name in NOT_AGAINST_OWN_MACHINE)]
+        if not against:
+            continue
         rots, origins = frames[swung]
-        hub = origins[:, part.link] + rots[:, part.link] @ part.bound[0]  # (K, 3) centre of its bounding sphere
-        world = origins[:, None, part.link] + part.centres @ rots[:, part.link].transpose(0, 2, 1)  # (K, P, 3)
-        for obstacle in obstacles:
-            if obstacle.swings != swung or (obstacle.own_machine and part.name in NOT_AGAINST_OWN_MACHINE):
-                continue
-            found = _part_against(part, obstacle, hub, world, travels[swung], segments, band)
+        pose = rots[:, part.link], origins[:, part.link]  # (K, 3, 3), (K, 3)
+        hub = pose[1] + pose[0] @ part.bound[0]  # (K, 3) centre of its bounding sphere
+        for obstacle in against:
+            found = _part_against(part, obstacle, hub, pose, travels[swung], segments, band)
             for g, (value, k, point, exact) in found.items():
                 if swung:
                     c, sn = math.cos(swing[k]), math.sin(swing[k])
