@@ -23,7 +23,8 @@ added to the package): path and IK, the clearance check, the task references (th
 and solves), the convex problem's build (path dynamics and rows), the solves, the verification of each
 pass (timing, resampling and the time-domain check), the samples' energies and hydraulic state, and
 the rest. A stage's time excludes the stages called inside it, except the references, which include
-theirs. ``--profile N`` adds cProfile's N costliest functions (cumulative) of one warm banded plan.
+theirs. A third table times a drag of one waypoint (``--drag-steps``), each plan from the previous,
+at the preview grid and the full one. ``--profile N`` adds cProfile's N costliest functions (cumulative) of one warm banded plan.
 
 The machine may be shared: compare medians and ratios within one run.
 """
@@ -42,6 +43,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from workbench.app.state import COARSE_GRID  # the workbench's grid while a waypoint is dragged
 from workbench.planner import caches, pipeline
 from workbench.robot import load_robot
 from workbench.scenario import load_scenario
@@ -116,6 +118,22 @@ def timed_plan(request, robot, backend: str, cold: bool, warm=None) -> tuple[flo
     return wall, out, dict(timers.seconds)
 
 
+def drag_times(request, robot, steps: int) -> tuple[list[float], bool]:
+    """Seconds per plan of a drag of waypoint 3 (index 2) along x, 5 mm a step, and whether all verified."""
+    pipeline.CACHES.clear()  # no step's path met before (another grid's drag moved the same waypoint)
+    planner = pipeline.WarmPlanner(robot)
+    planner(request)  # the plan on screen when the drag starts
+    times, ok = [], True
+    for k in range(1, steps + 1):
+        wps = list(request.waypoints)
+        wps[2] = (wps[2][0] + 0.005 * k,) + tuple(wps[2][1:])
+        start = time.perf_counter()
+        out = planner(request.updated(waypoints=tuple(wps)))
+        times.append(time.perf_counter() - start)
+        ok = ok and out.ok
+    return times, ok
+
+
 def median(values) -> float:
     values = [v for v in values if v == v]
     return statistics.median(values) if values else float("nan")
@@ -127,6 +145,7 @@ def main() -> None:
     parser.add_argument("--grid", type=int, default=1000)
     parser.add_argument("--eta", type=float, default=0.5)
     parser.add_argument("--backends", default="banded,clarabel", help="comma-separated back ends, side by side")
+    parser.add_argument("--drag-steps", type=int, default=8, help="steps of the drag table (0: none)")
     parser.add_argument("--profile", type=int, default=0, help="print cProfile's N costliest functions of a warm banded plan")
     args = parser.parse_args()
     warnings.simplefilter("ignore")  # cvxpy's "solution may be inaccurate": the status column says it
@@ -180,6 +199,13 @@ def main() -> None:
         outside = st["total"] - st["solver"]
         cells = [st[s] for s in STAGES] + [other, outside]
         print(f"{backend:>8} {case:>4} " + " ".join(f"{v:8.3f} ({100 * v / st['total']:5.1f} %)" for v in cells))
+    if args.drag_steps and "banded" in backends:
+        print(f"\na drag of waypoint 3 (the swing's midway point) by 5 mm a step, each plan from the previous "
+              f"(WarmPlanner, as the workbench's previews; only the loaded leg's path changes): median of "
+              f"{args.drag_steps} steps, banded")
+        for grid in sorted({COARSE_GRID, args.grid}):
+            times, ok = drag_times(request.updated(grid=grid), robot, args.drag_steps)
+            print(f"  grid {grid:>5}: {median(times):.3f} s per step, all verified: {ok}")
     if args.profile:
         profile = cProfile.Profile()
         profile.enable()
