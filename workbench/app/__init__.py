@@ -7,7 +7,8 @@ Data flow, one module per job:
 - :mod:`~workbench.app.view`: a plan outcome → the arrays the scene and plots draw (numpy only);
 - :mod:`~workbench.app.readout`: the markdown of the readout and status line (strings only);
 - :mod:`~workbench.app.scene` (its hydraulic cylinders: :mod:`~workbench.app.cylinders`), :mod:`~workbench.app.plots`,
-  :mod:`~workbench.app.panels`: viser handles;
+  :mod:`~workbench.app.panels` (the handles it builds, synced from the state: :mod:`~workbench.app.panel_handles`):
+  viser handles;
 - :mod:`~workbench.app.playback`: the playback clock;
 - :mod:`~workbench.app.analysis`: the η₁ trade-off front and the jerk comparison, computed in the background;
 - :mod:`~workbench.app.analysis_tabs`: the Trade-off and Jerk tabs that draw them;

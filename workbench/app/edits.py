@@ -19,7 +19,7 @@ import viser
 from workbench.app.analysis_process import ProcessPlanner
 from workbench.app.drag import DragTracker
 from workbench.app.notify import Notifier
-from workbench.app.panels import Panels
+from workbench.app.panel_handles import Panels
 from workbench.app.readout import Fault
 from workbench.app.replanner import Job, Replanner
 from workbench.app.scene import SceneView

@@ -27,7 +27,8 @@ from workbench.app.exports import export_file
 from workbench.app.jerk_view import JerkComparison
 from workbench.app.notify import Notifier
 from workbench.app.page_guard import guard_updates
-from workbench.app.panels import Panels, build_panels
+from workbench.app.panel_handles import Panels
+from workbench.app.panels import build_panels
 from workbench.app.playback import Clock, Player
 from workbench.app.readout import Fault, locate_fault, readout_markdown, status_markdown
 from workbench.app.replanner import Job, Replanner

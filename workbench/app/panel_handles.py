@@ -1,0 +1,142 @@
+"""The panels' handles the controller writes to (:class:`Panels`), and showing the shared state in them.
+
+:meth:`Panels.sync` writes a request, its effective limits and the planner back end into
+the widgets; with ``force`` it sends every value to every tab, since a tab may show a
+value the server's copy superseded (two tabs moving one slider at once, a value refused:
+see :mod:`workbench.app.page_guard`). Also the pump's work modes as dropdown options.
+:func:`~workbench.app.panels.build_panels` creates the handles.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import viser
+from viser._gui_handles import GuiProgressBarHandle
+
+from workbench.app.analysis_tabs import JerkTab, TradeoffTab
+from workbench.app.page_guard import show
+from workbench.app.plots import Plots
+from workbench.hydraulics import Pump
+from workbench.request import PlanRequest
+
+GRID_CHOICES = ("100", "200", "500", "1000", "2000")
+
+
+@dataclass
+class Panels:
+    """The GUI handles the controller writes to."""
+
+    status: viser.GuiMarkdownHandle
+    busy: GuiProgressBarHandle  # not among viser's public names
+    payload: viser.GuiSliderHandle
+    eta: viser.GuiSliderHandle
+    gravity: viser.GuiDropdownHandle
+    jerk: viser.GuiCheckboxHandle
+    grid: viser.GuiDropdownHandle
+    backend: viser.GuiDropdownHandle
+    waypoint: viser.GuiDropdownHandle
+    wp_x: viser.GuiNumberHandle
+    wp_y: viser.GuiNumberHandle
+    wp_z: viser.GuiNumberHandle
+    wp_pitch: viser.GuiSliderHandle
+    limits: dict[str, dict[str, viser.GuiNumberHandle]]
+    play: viser.GuiButtonHandle
+    time: viser.GuiSliderHandle
+    speed: viser.GuiDropdownHandle
+    loop: viser.GuiCheckboxHandle
+    readout: viser.GuiMarkdownHandle
+    buttons: dict[str, viser.GuiButtonHandle | viser.GuiUploadButtonHandle]
+    plots: Plots
+    tradeoff: TradeoffTab
+    jerk_tab: JerkTab
+    work_mode: viser.GuiDropdownHandle | None = None
+    work_modes: dict[str, float] | None = None
+    """Work mode option → available pump power (kW); None without a hydraulic model."""
+
+    def sync(
+        self,
+        request: PlanRequest,
+        selected: int,
+        limits: dict[str, dict[str, float]],
+        backend: str,
+        force: bool = False,
+    ) -> None:
+        """Show ``request`` (with the effective ``limits`` and the planner ``backend``) in the widgets.
+
+        ``force``: send every value to every tab, also those the server's copy already holds
+        (a tab may show another: see the module docstring).
+        """
+        if backend in self.backend.options:
+            show(self.backend, backend, force)
+        show(self.payload, float(request.payload_kg), force)
+        show(self.eta, float(request.eta), force)
+        show(self.gravity, request.gravity, force)
+        show(self.jerk, bool(request.jerk), force)
+        grid = str(request.grid)
+        if grid not in self.grid.options:
+            self.grid.options = tuple(sorted({*GRID_CHOICES, grid}, key=int))
+        show(self.grid, grid, force)
+        options = tuple(str(k + 1) for k in range(len(request.waypoints)))
+        if tuple(self.waypoint.options) != options:
+            self.waypoint.options = options
+        show(self.waypoint, str(selected + 1), force)
+        x, y, z, pitch = request.waypoints[selected]
+        show(self.wp_x, round(float(x), 4), force)
+        show(self.wp_y, round(float(y), 4), force)
+        show(self.wp_z, round(float(z), 4), force)
+        show(self.wp_pitch, round(math.degrees(pitch), 1), force)
+        for kind, per_joint in self.limits.items():
+            for joint, handle in per_joint.items():
+                show(handle, float(limits[kind][joint]), force)
+        self.tradeoff.set_eta_zero(request.eta_zero_well_posed)
+        if self.work_mode is not None and self.work_modes is not None:
+            option = work_mode_option(self.work_modes, request.pump_power_kw, self.default_kw)
+            if option not in self.work_modes and request.pump_power_kw is not None:  # a scenario's own power
+                self.work_modes = {**{k: v for k, v in self.work_modes.items() if not k.startswith("custom")},
+                                   option: float(request.pump_power_kw)}
+                self.work_mode.options = tuple(self.work_modes)
+            show(self.work_mode, option, force)
+
+    @property
+    def default_kw(self) -> float | None:
+        """The default work mode's power (kW): what a request without ``pump_power_kw`` gets."""
+        return next(iter(self.work_modes.values())) if self.work_modes else None
+
+    def inputs(self) -> dict[str, viser.GuiInputHandle]:
+        """Every input widget of the control panel by name (``limits.velocity.boom_joint``, ...)."""
+        named: dict[str, viser.GuiInputHandle] = {
+            name: getattr(self, name)
+            for name in ("payload", "eta", "gravity", "jerk", "grid", "backend", "waypoint", "wp_x", "wp_y", "wp_z",
+                         "wp_pitch", "time", "speed", "loop")
+        }
+        for kind, per_joint in self.limits.items():
+            for joint, handle in per_joint.items():
+                named[f"limits.{kind}.{joint}"] = handle
+        if self.work_mode is not None:
+            named["work_mode"] = self.work_mode
+        return named
+
+    def set_playback(self, playing: bool, duration: float) -> None:
+        self.play.label = "Pause" if playing else "Play"
+        self.play.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
+        top = max(round(duration, 2), 0.01)
+        if abs(self.time.max - top) > 1e-9:
+            self.time.max = top
+
+
+def work_mode_options(pump: Pump) -> dict[str, float]:
+    """Dropdown option (``economy (3.5 kW)``) → available power (kW), the default work mode first."""
+    modes = dict(pump.work_modes)
+    order = [pump.default_mode, *(m for m in modes if m != pump.default_mode)]
+    return {f"{m} ({modes[m] / 1e3:g} kW)": modes[m] / 1e3 for m in order}
+
+
+def work_mode_option(options: dict[str, float], pump_power_kw: float | None, default_kw: float | None) -> str:
+    """The option showing ``pump_power_kw`` (None: the default mode's), or ``custom (… kW)``."""
+    kw = default_kw if pump_power_kw is None else float(pump_power_kw)
+    for option, value in options.items():
+        if kw is not None and abs(value - kw) < 1e-9:
+            return option
+    return f"custom ({kw:g} kW)"
