@@ -9,7 +9,7 @@ import sys
 import pytest
 from _core import lift
 
-from workbench import sweep
+from workbench import sweep, sweep_report
 
 
 @pytest.fixture(scope="module")
@@ -76,9 +76,9 @@ def test_sweep_command_writes_table_csv_and_plot_and_calls_flat_tradeoffs_flat(t
 def test_flat_tradeoff_is_reported():
     rows = [{"method": "optimal", "payload_kg": 70.0, "eta": e, "time_s": 9.0, "energy": 2.0, "verified": True,
              "status": "ok", "message": ""} for e in (0.0, 1.0)]
-    assert "flat" in sweep.table4_markdown(rows, [70.0], [0.0, 1.0], "included")
+    assert "flat" in sweep_report.table4_markdown(rows, [70.0], [0.0, 1.0], "included")
     rows[0]["time_s"] = 11.0
-    assert "flat" not in sweep.table4_markdown(rows, [70.0], [0.0, 1.0], "included")
+    assert "flat" not in sweep_report.table4_markdown(rows, [70.0], [0.0, 1.0], "included")
 
 
 # --- loading cycles ------------------------------------------------------------------------------
@@ -135,16 +135,16 @@ def test_the_manual_cycle_drives_each_leg_and_returns_empty(cycle_rows):
 
 
 def test_a_cycle_sweeps_markdown_and_plot_are_the_cycles(cycle_rows, tmp_path):
-    md = sweep.table4_markdown(cycle_rows, [0.0, 70.0], [0.25, 1.0], "included")
+    md = sweep_report.table4_markdown(cycle_rows, [0.0, 70.0], [0.25, 1.0], "included")
     assert md.startswith("# Loading-cycle trade-off") and "12.532" not in md  # not the paper's lift
     assert "| 70 kg | time-optimal | 1 |" in md and "| 70 kg | manual operation | — |" in md
     r = next(r for r in optimal(cycle_rows, 70.0) if r["eta"] == 1.0)
     assert f"| {r['cycle_time_s']:.3f} | {r['loaded_s']:.3f} |" in md and f"| {r['tonnes_per_hour']:.2f} |" in md
     path = tmp_path / "sweep.csv"
-    sweep.write_csv(cycle_rows, path)
+    sweep_report.write_csv(cycle_rows, path)
     written = list(csv.DictReader(path.open()))
     assert set(sweep.CYCLE_COLUMNS) <= set(written[0]) and float(written[1]["cycle_time_s"]) > 0
-    sweep.tradeoff_png(cycle_rows, [0.0, 70.0], tmp_path / "tradeoff.png")
+    sweep_report.tradeoff_png(cycle_rows, [0.0, 70.0], tmp_path / "tradeoff.png")
     assert (tmp_path / "tradeoff.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

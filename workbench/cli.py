@@ -187,7 +187,7 @@ def _numbers(text: str, name: str) -> list[float]:
 
 
 def run_sweep(args: argparse.Namespace) -> int:
-    from workbench import sweep
+    from workbench import sweep, sweep_report
 
     from workbench.export import write_text_atomically
 
@@ -208,10 +208,10 @@ def run_sweep(args: argparse.Namespace) -> int:
             raise RequestError(f"--etas: η₁ must lie in [0, 1], got {eta:g}")
     check_output_dir("--out", args.out)
     rows = sweep.run_sweep(base, payloads, etas, backend=args.backend, workers=args.workers)
-    markdown = sweep.table4_markdown(rows, payloads, etas, base.gravity)
-    sweep.write_csv(rows, args.out / "sweep.csv")
+    markdown = sweep_report.table4_markdown(rows, payloads, etas, base.gravity)
+    sweep_report.write_csv(rows, args.out / "sweep.csv")
     write_text_atomically(args.out / "sweep.md", markdown)
-    sweep.tradeoff_png(rows, payloads, args.out / "tradeoff.png")
+    sweep_report.tradeoff_png(rows, payloads, args.out / "tradeoff.png")
     print(markdown)
     print(f"wrote {args.out / 'sweep.csv'}, {args.out / 'sweep.md'}, {args.out / 'tradeoff.png'}")
     failed = [r for r in rows if r["method"] == "optimal" and r["status"] not in ("ok", "invalid input")]
