@@ -10,8 +10,8 @@ counts as *flat* (T moves less than :data:`FLAT_TOLERANCE` over η₁) and as
 (:func:`front_payloads`): one front per load on the same path, so a heavier
 load visibly costs time at η₁ < 1.
 
-Used by ``workbench sweep`` (:mod:`workbench.sweep`, its table and fidelity
-notes) and by the workbench's Trade-off tab (:mod:`workbench.app.analysis`).
+Used by ``workbench sweep`` (:mod:`workbench.sweep`; its table and fidelity notes in :mod:`workbench.sweep_report`)
+and by the workbench's Trade-off tab (:mod:`workbench.app.analysis`).
 Pure Python; planning is the caller's (:func:`compute_front` takes the planner).
 
 **Loading cycles.** A request with ``dump_waypoint`` (``truck-loading``) plans as a whole
