@@ -247,7 +247,8 @@ def test_snapshot_options_are_refused_by_name(tmp_path):
 
 
 def test_missing_scenario_file_exits_2(tmp_path):
-    code, _, err = plan("--scenario", tmp_path / "nope.json", "--out", tmp_path / "o.json")
+    deep = tmp_path / ("d" * 100) / "nope.json"  # a long path: its quote keeps the file's name
+    code, _, err = plan("--scenario", deep, "--out", tmp_path / "o.json")
     assert_refused(code, err, "nope.json")
     assert not (tmp_path / "o.json").exists()
 

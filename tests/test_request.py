@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from workbench.request import EFFECTIVELY_ABSENT, LIMIT_RANGES, RANGES, RequestError
-from workbench.request_errors import MAX_QUOTE, shorten
+from workbench.request_errors import MAX_QUOTE, shorten, shorten_path
 from workbench.robot import load_robot
 from workbench.worksite import DigArea, Ground, KeepOut, Scene, Truck, TruckBed
 from workbench.scenario import BUILTIN_SCENARIOS, load_scenario, parse_scenario
@@ -122,6 +122,13 @@ def test_requests_are_hashable_and_the_file_format_is_unchanged(lift):
     c = a.updated(scene=Scene(truck=Truck((2.0, 0.0))))
     assert c == a.updated(scene=Scene(truck=Truck((2.0, 0.0)))) and len({a, c}) == 2
     assert parse_scenario(c.to_json()) == c and pickle.loads(pickle.dumps(c)) == c
+
+
+def test_a_long_path_is_quoted_with_its_file_name():
+    deep = "/tmp/" + "d" * 200 + "/nope.json"
+    quoted = shorten_path(deep)
+    assert len(quoted) == MAX_QUOTE and quoted.startswith("'…") and quoted.endswith("/nope.json'")
+    assert shorten_path("/tmp/a.json") == "'/tmp/a.json'"
 
 
 def test_shorten_caps_quotes():

@@ -14,11 +14,11 @@ import tempfile
 from pathlib import Path
 
 from workbench.request import RequestError
-from workbench.request_errors import shorten
+from workbench.request_errors import shorten_path
 
 
 def _refuse_path(option: str, path: Path, why: str) -> RequestError:
-    return RequestError(f"{option} {shorten(str(path))}: {why}")
+    return RequestError(f"{option} {shorten_path(path)}: {why}")
 
 
 def _probe_directory(option: str, target: Path, folder: Path) -> None:
@@ -26,7 +26,7 @@ def _probe_directory(option: str, target: Path, folder: Path) -> None:
     try:
         fd, probe = tempfile.mkstemp(prefix=".workbench-probe-", dir=folder)
     except OSError as exc:
-        raise _refuse_path(option, target, f"cannot write in {shorten(str(folder))} ({exc.strerror or exc})") from None
+        raise _refuse_path(option, target, f"cannot write in {shorten_path(folder)} ({exc.strerror or exc})") from None
     os.close(fd)
     os.unlink(probe)
 
@@ -52,7 +52,7 @@ def check_writable(*targets: tuple[str, Path | None]) -> None:
         if is_dir:
             raise _refuse_path(option, target, "is a directory, expected a file name")
         if not folder_ok:
-            raise _refuse_path(option, target, f"no such directory {shorten(str(folder))}")
+            raise _refuse_path(option, target, f"no such directory {shorten_path(folder)}")
         if not replaceable:
             raise _refuse_path(option, target, "exists and cannot be replaced (not a writable regular file)")
         if key in seen:

@@ -36,6 +36,12 @@ def shorten(value: Any, limit: int = MAX_QUOTE) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+def shorten_path(path: Any, limit: int = MAX_QUOTE) -> str:
+    """A path quoted in ``limit`` characters, its end kept (the file's name says most): ``'…/dir/name.json'``."""
+    text = repr(str(path))
+    return text if len(text) <= limit else "'…" + text[-(limit - 2):]
+
+
 def _is_number(v: Any) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
 

@@ -41,7 +41,7 @@ from workbench.request import (
     PlanRequest,
     RequestError,
 )
-from workbench.request_errors import MAX_QUOTE, shorten
+from workbench.request_errors import MAX_QUOTE, shorten, shorten_path
 from workbench import worksite
 from workbench.work_bounds import COORDINATE_RANGE_M, PITCH_RANGE_RAD
 from workbench.worksite import MAX_KEEP_OUT, SCENE_RANGES
@@ -376,7 +376,7 @@ def load_scenario(name_or_file: str | Path) -> PlanRequest:
         exists = False
     if not exists:
         raise RequestError(
-            f"scenario {shorten(str(name_or_file))}: no such built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or file"
+            f"scenario {shorten_path(name_or_file)}: no such built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or file"
         )
     return read_scenario_file(path)
 
