@@ -12,6 +12,15 @@ from workbench.robot import RobotModel, load_robot
 from workbench.scenario import load_scenario
 
 
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``-n 2 --dist loadgroup``) the browser tests run on one worker, in their order,
+    beside the others on the second: their modules share a server and page between tests, and two
+    software-rendered Chromiums at once would starve two cores."""
+    for item in items:
+        if item.get_closest_marker("browser"):
+            item.add_marker(pytest.mark.xdist_group("browser"))
+
+
 @pytest.fixture(scope="session")
 def robot() -> RobotModel:
     """The bundled excavator, loaded once."""
