@@ -41,6 +41,3 @@ class LruCache(Generic[V]):
     def clear(self) -> None:
         with self._lock:
             self._items.clear()
-
-    def __len__(self) -> int:
-        return len(self._items)

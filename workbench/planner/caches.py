@@ -6,7 +6,9 @@ and waypoints, the joint path (IK), its clearance against the scene, its rows' r
 grid (:class:`~workbench.planner.problem.PathOnGrid`, per payload too) and the task's references.
 
 Entries are keyed by the identity of the robot and path objects they were computed from and
-hold those objects, so no other object can take their ``id`` while the entry lives.
+hold those objects, so no other object can take their ``id`` while the entry lives. A path and its
+grid data are a few hundred kB each, so few are kept (a session's last few paths and payloads); a
+clearance report or a reference is small, and keyed by the waypoints, not the path.
 """
 
 from __future__ import annotations
@@ -30,13 +32,14 @@ V = TypeVar("V")
 
 
 class PlanCaches:
-    """The per-path results of recent plans (``size`` of each kind). Thread-safe."""
+    """The per-path results of recent plans: ``paths`` joint paths and as many paths on a grid, ``small``
+    clearance reports and references. Thread-safe."""
 
-    def __init__(self, size: int = 64) -> None:
-        self._paths: LruCache[tuple[tuple, JointPath]] = LruCache(size)
-        self._clearances: LruCache[tuple[tuple, ClearanceReport]] = LruCache(size)
-        self._grids: LruCache[tuple[tuple, PathOnGrid]] = LruCache(size)
-        self._references: LruCache[tuple[tuple, Reference]] = LruCache(size)
+    def __init__(self, paths: int = 16, small: int = 64) -> None:
+        self._paths: LruCache[tuple[tuple, JointPath]] = LruCache(paths)
+        self._grids: LruCache[tuple[tuple, PathOnGrid]] = LruCache(paths)
+        self._clearances: LruCache[tuple[tuple, ClearanceReport]] = LruCache(small)
+        self._references: LruCache[tuple[tuple, Reference]] = LruCache(small)
 
     @staticmethod
     def _kept(cache: LruCache, held: tuple, key: Hashable, compute: Callable[[], V]) -> V:
@@ -47,9 +50,9 @@ class PlanCaches:
         """:func:`~workbench.path.joint_path` of the waypoints (a :class:`PathError` is not kept)."""
         return self._kept(self._paths, (robot,), waypoints, lambda: joint_path(robot, np.array(waypoints)))
 
-    def clearance(self, robot: RobotModel, scene: Scene | None, path: JointPath) -> ClearanceReport:
-        """:func:`~workbench.clearance.path_clearance` of the path in the scene."""
-        return self._kept(self._clearances, (robot, path), scene, lambda: path_clearance(robot, scene, path))
+    def clearance(self, robot: RobotModel, scene: Scene | None, waypoints: tuple, path: JointPath) -> ClearanceReport:
+        """:func:`~workbench.clearance.path_clearance` of ``path``, the joint path of ``waypoints``, in the scene."""
+        return self._kept(self._clearances, (robot,), (scene, waypoints), lambda: path_clearance(robot, scene, path))
 
     def on_grid(self, robot: RobotModel, path: JointPath, grid: int, payload_kg: float) -> PathOnGrid:
         """:func:`~workbench.planner.problem.path_on_grid` of the path with the payload (kg)."""

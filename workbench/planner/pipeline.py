@@ -310,7 +310,7 @@ def _plan_with(
         return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment,
                            robot=robot)
     # The path, not its timing, meets the obstacles: one check per path, however often it is replanned.
-    clearance = CACHES.clearance(robot, request.scene, path)
+    clearance = CACHES.clearance(robot, request.scene, request.waypoints, path)
     if not clearance.ok:
         return PlanOutcome(PlanStatus.UNREACHABLE, clearance.message, request, limits, path, segment=clearance.segment,
                            robot=robot)
