@@ -174,7 +174,9 @@ def test_the_analyses_never_hold_up_the_replanner(server, robot, lift_request):
         wb.start()
         assert wb.wait_published(1, TIMEOUT) and wb.wait_idle(TIMEOUT)
         for payload in (30.0, 40.0, 50.0, 60.0, 70.0):
-            time.sleep(0.25)  # the analyses are under way
+            with lock:
+                started = len(side)
+            assert wait_until(lambda: len(side) > started, TIMEOUT)  # the last plan's analyses are under way
             count = wb.published
             began = time.perf_counter()
             wb.set_option("payload_kg", payload)

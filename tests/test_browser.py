@@ -87,9 +87,8 @@ def test_page_connects_and_shows_the_first_plan(app, page):
     client_of(server)
     page.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
     page.get_by_text("Connecting").wait_for(state="hidden", timeout=WAIT_S * 1000)
-    time.sleep(1.0)
+    wait_for(lambda: duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006), what="the readout")
     close_notices(page)
-    assert duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006)
     assert page.get_by_text("Verification: passed").count() >= 1
     t0 = workbench.clock.t
     wait_for(lambda: workbench.clock.t != t0, what="playback")  # the excavator moves from the start
@@ -106,15 +105,20 @@ def test_3d_canvas_is_not_blank(app, page):
 
     server, _ = app
     client_of(server)
-    time.sleep(1.0)
-    image = np.asarray(Image.open(io.BytesIO(scene_canvas(page).screenshot())).convert("RGB")).astype(int)
-    h, w, _ = image.shape
+    seen = {}
+
+    def drawn() -> bool:
+        """The canvas as now drawn: many colours, much of it off the background, the excavator's yellow."""
+        image = np.asarray(Image.open(io.BytesIO(scene_canvas(page).screenshot())).convert("RGB")).astype(int)
+        background = np.median(image.reshape(-1, 3), axis=0)
+        seen.update(shape=image.shape, colours=len(np.unique(image.reshape(-1, 3) // 8, axis=0)),
+                    differs=(np.abs(image - background).sum(axis=2) > 60).mean(),
+                    yellow=((image[..., 0] > 150) & (image[..., 1] > 100) & (image[..., 2] < 90)).mean())
+        return seen["colours"] > 50 and seen["differs"] > 0.05 and seen["yellow"] > 0.005
+
+    wait_for(drawn, what="the scene to be drawn")  # software WebGL may not have drawn a frame yet
+    h, w, _ = seen["shape"]
     assert h > 300 and w > 300
-    colours = len(np.unique(image.reshape(-1, 3) // 8, axis=0))
-    background = np.median(image.reshape(-1, 3), axis=0)
-    differs = (np.abs(image - background).sum(axis=2) > 60).mean()
-    yellow = ((image[..., 0] > 150) & (image[..., 1] > 100) & (image[..., 2] < 90)).mean()  # the excavator's paint
-    assert colours > 50 and differs > 0.05 and yellow > 0.005, (colours, differs, yellow)
     shot(page, "canvas")
 
 

@@ -3,11 +3,11 @@
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _core import wait_until
 
 from workbench.snapshot import LAUNCH_ARGS
 
@@ -34,22 +34,31 @@ def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
             page = browser.new_page(viewport={"width": 900, "height": 600})
             page.goto(out.as_uri())
             page.wait_for_selector("canvas", timeout=60_000)
-            shots = []
-            for k in range(2):
-                time.sleep(4)
+            # The scene is drawn (not blank) and it changes later: the arm moves. Only the 3D view
+            # counts: not the playback bar at the bottom or the notice at the top left.
+            def view(k: int) -> np.ndarray:
                 path = ARTIFACTS / f"replay_{k}.png"
                 page.screenshot(path=str(path))
-                shots.append(np.asarray(Image.open(path).convert("L"), float))
+                v = np.asarray(Image.open(path).convert("L"), float)[:-80].copy()
+                v[:170, :340] = 0
+                return v
+
+            shown = {}
+
+            def drawn() -> bool:
+                shown["first"] = view(0)
+                return shown["first"].std() > 10
+
+            assert wait_until(drawn, 60.0, interval=0.5), "the replay's scene was never drawn"
+            moved = []
+
+            def changed() -> bool:
+                moved.append((np.abs(shown["first"] - view(1)) > 20).mean())
+                return moved[-1] > 0.002
+
+            assert wait_until(changed, 60.0, interval=0.5), moved[-1]
         finally:
             browser.close()
-    # The scene is drawn (not blank) and it changed between the two moments: the arm moved.
-    # Only the 3D view counts: not the playback bar at the bottom or the notice at the top left.
-    view = [shot[:-80].copy() for shot in shots]
-    for v in view:
-        v[:170, :340] = 0
-    assert view[0].std() > 10
-    changed = np.abs(view[0] - view[1]) > 20
-    assert changed.mean() > 0.002, changed.mean()
 
 
 def test_a_loading_cycle_replays_every_leg_and_frame():
