@@ -1,10 +1,5 @@
-"""A small least-recently-used cache for the planner's per-path results.
-
-A replanning session asks again and again for one path: a payload or η₁ slider moves the
-timing, not the path, and a drag moves one leg of a cycle, not the others. What depends on the
-path alone (its joints, its clearance, its dynamics on the grid, the task's references) is kept
-here, keyed by what it depends on.
-"""
+"""A small thread-safe least-recently-used cache (what :class:`~workbench.planner.caches.PlanCaches` keeps
+its per-path results in)."""
 
 from __future__ import annotations
 

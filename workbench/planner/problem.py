@@ -20,9 +20,26 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse as sp
 
-from workbench.hydraulic_limits import MPA, PowerRows, PumpRows
-from workbench.dynamics import PathDynamics
-from workbench.limits import JerkRows, MidpointRows, VelocityBound, segment_durations
+from workbench.hydraulic_limits import (
+    MPA,
+    PowerRows,
+    PumpRows,
+    flow_bound,
+    flow_per_speed,
+    power_rows,
+    pressure_rows,
+    pump_rows,
+)
+from workbench.dynamics import PathDynamics, dynamics_of, path_dynamics
+from workbench.limits import (
+    JerkRows,
+    MidpointRows,
+    VelocityBound,
+    acceleration_rows,
+    segment_durations,
+    torque_rows,
+    velocity_bound,
+)
 
 
 @dataclass(frozen=True)
@@ -295,8 +312,6 @@ class CircuitArms:
 
 def path_on_grid(robot, path, grid: int, payload_kg: float) -> PathOnGrid:
     """:class:`PathOnGrid` of ``path`` on ``robot`` with ``grid`` segments and the payload (kg)."""
-    from workbench.dynamics import dynamics_of, path_dynamics
-
     s = np.linspace(0.0, 1.0, grid + 1)
     mid = (s[1:] + s[:-1]) / 2
     q, dq, _, _ = path.evaluate(s)
@@ -325,10 +340,6 @@ def build_problem(robot, path, request, limits, eta: float | None = None, power_
 
     Returns the problem and the dynamics (with the payload) it was built from.
     """
-    from workbench.dynamics import dynamics_of
-    from workbench.hydraulic_limits import flow_bound, flow_per_speed, power_rows, pressure_rows, pump_rows
-    from workbench.limits import acceleration_rows, torque_rows, velocity_bound
-
     g = path_on_grid(robot, path, request.grid, request.payload_kg) if on_grid is None else on_grid
     dyn_mid = g.dynamics_mid
     acc = acceleration_rows(g.dq_mid, g.ddq_mid, limits.acceleration)
