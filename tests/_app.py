@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import contextlib
+import re
 import shutil
 from collections.abc import Iterator
 
 import numpy as np
+from _core import wait_until
 
 from workbench.app.workbench import Workbench
 from workbench.request import PlanRequest
@@ -26,6 +28,28 @@ def plot_data(wb: Workbench) -> dict[str, tuple[np.ndarray, ...]]:
 
 
 # -- browser tests (tests/test_browser*.py) ----------------------------------------------------
+
+WAIT_S = 90.0
+"""Seconds a browser test waits for the page (software WebGL on two shared cores)."""
+DURATION = re.compile(r"Duration: (\d+\.\d+) s")
+"""The readout's duration line."""
+
+
+def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> None:
+    """Poll ``predicate()`` until it is true; fail naming ``what`` after ``timeout`` seconds."""
+    assert wait_until(predicate, timeout, interval=0.1), f"timed out waiting for {what}"
+
+
+def client_of(server):
+    """The viser client of the one page connected to ``server``, once it has connected."""
+    wait_for(lambda: bool(server.get_clients()), what="the page to connect")
+    return next(iter(server.get_clients().values()))
+
+
+def duration_text(page) -> float:
+    """The duration (s) the page's readout shows."""
+    return float(DURATION.search(page.get_by_text(DURATION).first.inner_text()).group(1))
+
 
 VIEWPORT = {"width": 1366, "height": 820}
 """The browser tests' window (CSS pixels; the page is loaded at device pixel ratio 1)."""

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import json
-import re
 import shutil
 import time
 from pathlib import Path
@@ -26,7 +25,18 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from _app import close_notices, project, scene_box, scene_canvas, workbench_page
+from _app import (
+    DURATION,
+    WAIT_S,
+    client_of,
+    close_notices,
+    duration_text,
+    project,
+    scene_box,
+    scene_canvas,
+    wait_for,
+    workbench_page,
+)
 
 from workbench.app.server import start_workbench
 from workbench.scenario import load_scenario
@@ -35,8 +45,6 @@ from workbench.export import FORMAT
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "artifacts"
 DOCS_SHOT = ROOT / "docs" / "workbench.png"
-WAIT_S = 90.0
-DURATION = re.compile(r"Duration: (\d+\.\d+) s")
 
 
 @pytest.fixture(scope="module")
@@ -58,28 +66,8 @@ def page(app):
         yield page
 
 
-def client_of(server):
-    deadline = time.monotonic() + WAIT_S
-    while not server.get_clients():
-        assert time.monotonic() < deadline, "the page never connected"
-        time.sleep(0.1)
-    return next(iter(server.get_clients().values()))
-
-
 def shot(page, name: str) -> None:
     page.screenshot(path=str(ARTIFACTS / f"browser_{name}.png"))
-
-
-def duration_text(page) -> float:
-    text = page.get_by_text(DURATION).first.inner_text()
-    return float(DURATION.search(text).group(1))
-
-
-def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.1)
 
 
 def test_page_connects_and_shows_the_first_plan(app, page):

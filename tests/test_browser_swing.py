@@ -11,7 +11,6 @@ Run only these: ``pytest -m browser``.
 
 from __future__ import annotations
 
-import re
 import shutil
 import time
 from pathlib import Path
@@ -26,7 +25,17 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
-from _app import close_notices, project, scene_box, workbench_page  # noqa: E402
+from _app import (  # noqa: E402
+    DURATION,
+    WAIT_S,
+    client_of,
+    close_notices,
+    duration_text,
+    project,
+    scene_box,
+    wait_for,
+    workbench_page,
+)
 
 from workbench.app.server import start_workbench  # noqa: E402
 from workbench.app.view import task_to_world  # noqa: E402
@@ -35,8 +44,6 @@ from workbench.snapshot import CLOSE_NOTICES_JS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 ARTIFACTS = ROOT / "artifacts"
-WAIT_S = 90.0
-DURATION = re.compile(r"Duration: (\d+\.\d+) s")
 GIZMO_SCALE = 0.32
 """The waypoint gizmos' scale (workbench/app/scene.py): their arrows are about this long (m)."""
 SIDEWAYS = 2
@@ -66,22 +73,6 @@ def page(app):
         # until the clearance test, which reads its own.
         page.evaluate(CLOSE_NOTICES_JS)
         yield page
-
-
-def wait_for(predicate, timeout: float = WAIT_S, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.1)
-
-
-def client_of(server):
-    wait_for(lambda: bool(server.get_clients()), what="the page to connect")
-    return next(iter(server.get_clients().values()))
-
-
-def duration_text(page) -> float:
-    return float(DURATION.search(page.get_by_text(DURATION).first.inner_text()).group(1))
 
 
 def shot(page, name: str) -> None:
