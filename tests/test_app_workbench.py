@@ -58,6 +58,31 @@ def test_payload_change_replans_and_updates_plots_and_readout(make_workbench, li
     assert wb.panels.payload.value == 300.0  # the shared widget shows the shared state
 
 
+def test_wait_idle_counts_an_edit_being_applied(make_workbench, lift_request):
+    """An edit changes the request and then submits its plan, under the state's lock: ``wait_idle`` called
+    in between (another thread reads the new request first) waits for that plan, not for the one before."""
+    import threading
+
+    wb = make_workbench(fast(lift_request, eta=0.5))
+    assert wb.wait_idle(TIMEOUT)
+    applying = threading.Event()
+
+    def slow_edit() -> None:
+        """What ``set_option`` does, with a tab's slow write-back of its widgets between the two steps."""
+        with wb.state.lock:
+            wb.state.apply(lambda r: r.updated(eta=1.0))
+            applying.set()
+            time.sleep(0.3)
+            wb.replanner.submit(wb.state.request, wb.state.backend, False, None, None)
+
+    editor = threading.Thread(target=slow_edit)
+    editor.start()
+    assert applying.wait(TIMEOUT) and wb.state.request.eta == 1.0
+    assert wb.wait_idle(TIMEOUT)
+    assert wb.view.outcome.request.eta == 1.0
+    editor.join(TIMEOUT)
+
+
 def test_unreachable_waypoint_keeps_last_good_plan_and_marks_the_handle(make_workbench, lift_request):
     wb = make_workbench(fast(lift_request))
     good, readout, plots = wb.view, wb.panels.readout.content, plot_data(wb)

@@ -179,7 +179,10 @@ class Workbench(Edits):
         self.analysis_planner.close()
 
     def wait_idle(self, timeout: float | None = None) -> bool:
-        """Block until no plan is pending or running."""
+        """Block until no plan is pending or running, counting an edit being applied: an edit changes the
+        request and then submits its plan, both under the state's lock, so the lock is taken first."""
+        with self.state.lock:
+            pass
         return self.replanner.wait_idle(timeout)
 
     def wait_analysis(self, timeout: float | None = None) -> bool:
