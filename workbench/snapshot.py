@@ -1,7 +1,7 @@
 """Headless snapshots of the browser workbench: ``snapshot(request, out)`` writes a PNG of the page.
 
-The workbench runs in-process on 127.0.0.1 (a free port); once the full plan and
-its background analyses are done, playback is paused at the requested time,
+The workbench runs in-process on 127.0.0.1 (a free port); once the full plan (and,
+for the Trade-off and Jerk tabs, their background analyses) is done, playback is paused at the requested time,
 headless Chromium (Debian's ``chromium`` through Playwright) opens the page at a
 fixed size with ``?fixedDpr=1``, the "Software WebGL rendering detected" notice
 is closed, and the picture is taken when the 3D canvas and the four plots are
@@ -187,7 +187,8 @@ def snapshot(
 
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # no viser banner: nobody visits this server by hand
-            server, workbench = start_workbench(request, "127.0.0.1", 0, backend)
+            # The analyses show on their own tabs only: a picture of the Plan tab does without their process.
+            server, workbench = start_workbench(request, "127.0.0.1", 0, backend, analysis=tab != "Plan")
     except OSError as exc:
         raise SnapshotError(f"cannot start the workbench on 127.0.0.1: {exc}", 1) from None
     try:
