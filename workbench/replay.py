@@ -49,6 +49,8 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
     import yourdfpy
     from viser.extras import ViserUrdf
 
+    from workbench.look import light, matte
+
     check_replay(outcome, fps)
     samples = outcome.samples
     paths = [leg.path for leg in outcome.legs] if outcome.legs else [outcome.path]
@@ -59,8 +61,9 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         server.scene.set_up_direction("+z")
+        light(server.scene)
         server.scene.add_grid("/ground", width=8.0, height=8.0, cell_size=0.5, position=(1.0, 0.0, 0.0))
-        urdf = ViserUrdf(server, yourdfpy.URDF.load(str(robot.urdf_path)), root_node_name="/excavator")
+        urdf = ViserUrdf(server, matte(yourdfpy.URDF.load(str(robot.urdf_path))), root_node_name="/excavator")
         # One value per actuated joint, in the URDF's order; a swing the plan does not move stays at 0.
         names = robot.joint_names
         order = [names.index(n) if n in names else len(names) for n in urdf.get_actuated_joint_names()]

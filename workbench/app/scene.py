@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
-import trimesh
 import viser
 import yourdfpy
 from viser.extras import ViserUrdf
 
 from workbench.app.cylinders import _CylinderHandle, pressure_color
 from workbench.app.view import PlanView, pitch_segment, swing_of, task_to_world
+from workbench.look import light, matte
 from workbench.worksite import Scene
 
 ARM_LINKS = ("boom", "arm", "bucket")
@@ -43,9 +43,6 @@ GHOST_END = (1.00, 0.45, 0.15, 0.22)
 OBSTACLE_LOOK = {"truck": ((235, 235, 240), 1.0), "keep-out": ((230, 30, 40), 0.35)}
 """Colour and opacity of each group of the scene's boxes (the ground is the grid, the dig area a dark box)."""
 DIG_AREA_LOOK = ((90, 65, 40), 0.55)
-MATTE_ROUGHNESS = 0.6
-SKY_LIGHT = ((255, 255, 255), (130, 120, 105), 1.6)
-"""Hemisphere light: sky colour, ground colour, intensity (with viser's default lights, in place of an environment map)."""
 CAMERA_POSITION = (4.6, -3.6, 3.0)
 CAMERA_LOOK_AT = (0.6, 0.5, 0.4)
 
@@ -54,29 +51,9 @@ SelectCallback = Callable[[int, "viser.ClientHandle | None"], None]
 
 
 def load_urdf(urdf_path: Path, links: tuple[str, ...] | None = None) -> yourdfpy.URDF:
-    """A fresh ``yourdfpy`` model for drawing, its meshes painted matte (:func:`_matte`); with ``links``,
-    only those links keep their visuals."""
-    return _matte(_load_urdf(urdf_path, links))
-
-
-def _matte(urdf: yourdfpy.URDF) -> yourdfpy.URDF:
-    """Give each single-coloured mesh a non-metallic material of its colour.
-
-    A mesh with vertex colours only is sent as a glTF without a material, whose default is fully
-    metallic: lit by lights alone it is black. The scene has lights instead of an environment map
-    (see :class:`Scene`), and painted steel is not a mirror.
-    """
-    for mesh in urdf.scene.geometry.values():
-        visual = mesh.visual
-        if visual.kind != "face" or len(visual.face_colors) == 0:
-            continue
-        colors = np.unique(visual.face_colors, axis=0)
-        if len(colors) == 1:
-            material = trimesh.visual.material.PBRMaterial(
-                baseColorFactor=colors[0], metallicFactor=0.0, roughnessFactor=MATTE_ROUGHNESS
-            )
-            mesh.visual = trimesh.visual.TextureVisuals(material=material)
-    return urdf
+    """A fresh ``yourdfpy`` model for drawing, its meshes painted matte (:func:`~workbench.look.matte`); with
+    ``links``, only those links keep their visuals."""
+    return matte(_load_urdf(urdf_path, links))
 
 
 def _load_urdf(urdf_path: Path, links: tuple[str, ...] | None) -> yourdfpy.URDF:
@@ -226,16 +203,7 @@ class SceneView:
         self._bucket_length = bucket_length
         scene = server.scene
         scene.set_up_direction("+z")
-        # No shadow maps: viser's default light renders 3 cascaded 1024² shadow maps every frame
-        # and samples them per pixel. In headless Chromium (software WebGL, 1600×900) a frame went
-        # 250–280 → 110–140 ms, and the page applies a new plan only after the frame in flight
-        # (drag step → preview on the page 256/263 → 155/168 ms). The ground shadow was faint.
-        scene.configure_default_lights(cast_shadow=False)
-        # Lights, not viser's environment map: the page prefilters the map before its first frame,
-        # which in software WebGL (a machine without a GPU) holds the page still for seconds.
-        scene.configure_environment_map(None)
-        sky, ground, intensity = SKY_LIGHT
-        scene.add_light_hemisphere("/sky_light", sky_color=sky, ground_color=ground, intensity=intensity)
+        light(scene)
         self.ground = scene.add_grid(
             "/ground",
             width=24.0,
