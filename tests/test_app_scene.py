@@ -135,4 +135,3 @@ def test_a_swung_plan_poses_the_swing_and_draws_its_cylinders_in_the_swung_plane
     frame = urdf._joint_frames[[j.name for j in urdf._joint_map_values].index("swing_joint")]
     turn = vtf.SO3(np.asarray(frame.wxyz)).as_matrix()  # the upper structure turned about z by the swing
     assert turn == pytest.approx(vtf.SO3.from_z_radians(theta).as_matrix(), abs=1e-6)
-
