@@ -8,9 +8,10 @@ import viser.transforms as vtf
 from _app import TIMEOUT, fast
 from _core import wait_until
 
-from workbench.app.scene import ARM_LINKS, SELECTED_COLOR, WAYPOINT_COLOR, load_urdf
+from workbench.app.scene import ARM_LINKS, SELECTED_COLOR, WAYPOINT_COLOR
 from workbench.app.view import task_to_world
 from workbench.app.workbench import Workbench
+from workbench.look import load_urdf
 from workbench.robot import DEFAULT_URDF
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import trimesh
 import yourdfpy
 
-from workbench.app.scene import load_urdf
+from workbench.look import load_urdf
 from workbench.robot import DEFAULT_URDF
 
 
@@ -18,7 +18,7 @@ def test_the_drawn_meshes_are_matte_in_their_urdf_colours():
     is not metallic (glTF's default, black under lights alone) and has the URDF's colour."""
     raw = yourdfpy.URDF.load(str(DEFAULT_URDF), load_meshes=True,
                              filename_handler=lambda name: str(DEFAULT_URDF.parent / name))
-    drawn = load_urdf(DEFAULT_URDF)  # the workbench's; the replay's is matte(URDF.load(...)) alike
+    drawn = load_urdf(DEFAULT_URDF)  # the workbench's and the replay's
     assert drawn.scene.geometry.keys() == raw.scene.geometry.keys() and len(raw.scene.geometry) > 5
     for name, mesh in drawn.scene.geometry.items():
         glb = trimesh.Scene(mesh).export(file_type="glb")

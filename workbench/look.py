@@ -1,8 +1,10 @@
-"""How the excavator is drawn in both 3D views (the workbench and the exported replay): its meshes matte
-in their URDF colours, lit by lights rather than an environment map.
+"""How the excavator is drawn in both 3D views (the workbench and the exported replay): its own
+``yourdfpy`` model, its meshes matte in their URDF colours, lit by lights rather than an environment map.
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import trimesh
@@ -28,7 +30,34 @@ def light(scene: viser.SceneApi) -> None:
     scene.add_light_hemisphere("/sky_light", sky_color=sky, ground_color=ground, intensity=intensity)
 
 
-def matte(urdf: yourdfpy.URDF) -> yourdfpy.URDF:
+def load_urdf(urdf_path: Path, links: tuple[str, ...] | None = None) -> yourdfpy.URDF:
+    """A fresh ``yourdfpy`` model for drawing, its meshes painted matte (:func:`_matte`); with
+    ``links``, only those links keep their visuals."""
+    return _matte(_load_urdf(urdf_path, links))
+
+
+def _load_urdf(urdf_path: Path, links: tuple[str, ...] | None) -> yourdfpy.URDF:
+    urdf = yourdfpy.URDF.load(
+        str(urdf_path),
+        load_meshes=True,
+        build_scene_graph=links is None,
+        filename_handler=lambda name: str(Path(urdf_path).parent / name),
+    )
+    if links is None:
+        return urdf
+    robot = urdf.robot
+    for link in robot.links:
+        if link.name not in links:
+            link.visuals = []
+    return yourdfpy.URDF(
+        robot=robot,
+        build_scene_graph=True,
+        load_meshes=True,
+        filename_handler=lambda name: str(Path(urdf_path).parent / name),
+    )
+
+
+def _matte(urdf: yourdfpy.URDF) -> yourdfpy.URDF:
     """Give each single-coloured mesh a non-metallic material of its colour.
 
     A mesh with vertex colours only is sent as a glTF without a material, whose default is fully

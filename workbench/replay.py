@@ -46,10 +46,9 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
     """The animation of ``outcome`` (which must hold samples: a plan, or a loading cycle's legs on one
     clock) as an HTML document; ``robot``: the arm, unless the outcome names the machine it planned on."""
     import viser
-    import yourdfpy
     from viser.extras import ViserUrdf
 
-    from workbench.look import light, matte
+    from workbench.look import light, load_urdf
 
     check_replay(outcome, fps)
     samples = outcome.samples
@@ -63,7 +62,7 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
         server.scene.set_up_direction("+z")
         light(server.scene)
         server.scene.add_grid("/ground", width=8.0, height=8.0, cell_size=0.5, position=(1.0, 0.0, 0.0))
-        urdf = ViserUrdf(server, matte(yourdfpy.URDF.load(str(robot.urdf_path))), root_node_name="/excavator")
+        urdf = ViserUrdf(server, load_urdf(robot.urdf_path), root_node_name="/excavator")
         # One value per actuated joint, in the URDF's order; a swing the plan does not move stays at 0.
         names = robot.joint_names
         order = [names.index(n) if n in names else len(names) for n in urdf.get_actuated_joint_names()]

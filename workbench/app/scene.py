@@ -23,7 +23,7 @@ from viser.extras import ViserUrdf
 
 from workbench.app.cylinders import _CylinderHandle, pressure_color
 from workbench.app.view import PlanView, pitch_segment, swing_of, task_to_world
-from workbench.look import light, matte
+from workbench.look import light, load_urdf
 from workbench.worksite import Scene
 
 ARM_LINKS = ("boom", "arm", "bucket")
@@ -48,33 +48,6 @@ CAMERA_LOOK_AT = (0.6, 0.5, 0.4)
 
 DragCallback = Callable[[int, npt.NDArray[np.float64], str, "viser.ClientHandle | None"], Awaitable[None] | None]
 SelectCallback = Callable[[int, "viser.ClientHandle | None"], None]
-
-
-def load_urdf(urdf_path: Path, links: tuple[str, ...] | None = None) -> yourdfpy.URDF:
-    """A fresh ``yourdfpy`` model for drawing, its meshes painted matte (:func:`~workbench.look.matte`); with
-    ``links``, only those links keep their visuals."""
-    return matte(_load_urdf(urdf_path, links))
-
-
-def _load_urdf(urdf_path: Path, links: tuple[str, ...] | None) -> yourdfpy.URDF:
-    urdf = yourdfpy.URDF.load(
-        str(urdf_path),
-        load_meshes=True,
-        build_scene_graph=links is None,
-        filename_handler=lambda name: str(Path(urdf_path).parent / name),
-    )
-    if links is None:
-        return urdf
-    robot = urdf.robot
-    for link in robot.links:
-        if link.name not in links:
-            link.visuals = []
-    return yourdfpy.URDF(
-        robot=robot,
-        build_scene_graph=True,
-        load_meshes=True,
-        filename_handler=lambda name: str(Path(urdf_path).parent / name),
-    )
 
 
 class _Urdf:
