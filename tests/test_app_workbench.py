@@ -73,7 +73,7 @@ def test_wait_idle_counts_an_edit_being_applied(make_workbench, lift_request):
             wb.state.apply(lambda r: r.updated(eta=1.0))
             applying.set()
             time.sleep(0.3)
-            wb.replanner.submit(wb.state.request, wb.state.backend, False, None, None)
+            wb._submit(False, None, None)
 
     editor = threading.Thread(target=slow_edit)
     editor.start()
