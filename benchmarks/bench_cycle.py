@@ -24,7 +24,8 @@ and solves), the convex problem's build (path dynamics and rows), the solves, th
 pass (timing, resampling and the time-domain check), the samples' energies and hydraulic state, and
 the rest. A stage's time excludes the stages called inside it, except the references, which include
 theirs. A third table times a drag of one waypoint (``--drag-steps``), each plan from the previous,
-at the preview grid and the full one. ``--profile N`` adds cProfile's N costliest functions (cumulative) of one warm banded plan.
+at the preview grid and the full one. ``--profile N`` adds cProfile's N costliest functions
+(cumulative) of one warm banded plan.
 
 The machine may be shared: compare medians and ratios within one run.
 """

@@ -1,8 +1,8 @@
 """Headless snapshots of the browser workbench: ``snapshot(request, out)`` writes a PNG of the page.
 
 The workbench runs in-process on 127.0.0.1 (a free port); once the full plan (and,
-for the Trade-off and Jerk tabs, their background analyses) is done, playback is paused at the requested time,
-headless Chromium (Debian's ``chromium`` through Playwright) opens the page at a
+for the Trade-off and Jerk tabs, their background analyses) is done, playback is
+paused at the requested time, headless Chromium (Debian's ``chromium`` through Playwright) opens the page at a
 fixed size with ``?fixedDpr=1``, the "Software WebGL rendering detected" notice
 is closed, and the picture is taken when the 3D canvas and the four plots are
 drawn and two consecutive screenshots agree. The camera is set explicitly
