@@ -11,18 +11,18 @@ from __future__ import annotations
 
 import io
 import json
-import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from workbench.snapshot import find_chromium
+
 pytestmark = pytest.mark.browser
 
-playwright_sync = pytest.importorskip("playwright.sync_api")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if CHROMIUM is None:
+pytest.importorskip("playwright.sync_api")
+if find_chromium() is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
 from _app import (
@@ -159,7 +159,7 @@ def test_payload_slider_changes_the_duration(app, page):
     assert after > before + 0.5
     assert page.get_by_text("vs reference").count() >= 1
     page.evaluate("document.activeElement && document.activeElement.blur()")  # no slider tooltip in the picture
-    time.sleep(1.0)
+    page.locator(".mantine-Slider-label").first.wait_for(state="hidden", timeout=WAIT_S * 1000)  # until it fades
     close_notices(page)
     shot(page, "payload")
     DOCS_SHOT.parent.mkdir(exist_ok=True)
