@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import re
-import shutil
 from collections.abc import Iterator
 
 import numpy as np
@@ -61,9 +60,9 @@ def workbench_page(port: int, accept_downloads: bool = False) -> Iterator:
     driven by Playwright (never a downloaded browser), with the snapshot module's launch arguments."""
     from playwright.sync_api import sync_playwright
 
-    from workbench.snapshot import LAUNCH_ARGS
+    from workbench.snapshot import LAUNCH_ARGS, find_chromium
 
-    executable = shutil.which("chromium") or shutil.which("chromium-browser")
+    executable = find_chromium()
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=executable, headless=True, args=list(LAUNCH_ARGS))
         context = browser.new_context(viewport=VIEWPORT, accept_downloads=accept_downloads)

@@ -11,18 +11,18 @@ Run only these: ``pytest -m browser``.
 
 from __future__ import annotations
 
-import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from workbench.snapshot import find_chromium
+
 pytestmark = pytest.mark.browser
 
-playwright_sync = pytest.importorskip("playwright.sync_api")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if CHROMIUM is None:
+pytest.importorskip("playwright.sync_api")
+if find_chromium() is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
 from _app import (  # noqa: E402
