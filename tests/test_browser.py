@@ -37,6 +37,7 @@ from _app import (
     wait_for,
     workbench_page,
 )
+from _core import wait_until
 
 from workbench.app.server import start_workbench
 from workbench.scenario import load_scenario
@@ -123,11 +124,14 @@ CHARTS_JS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}
 def test_four_plots_are_drawn(app, page):
     _, workbench = app
 
-    def drawn() -> bool:  # a data push re-ranges the scales; read them when settled
-        charts = page.evaluate(CHARTS_JS)
-        return len(charts) == 4 and all(c["xmax"] is not None and c["ymax"] is not None for c in charts)
+    seen: list = []
 
-    wait_for(drawn, timeout=30, what="four plots with their scales")
+    def drawn() -> bool:  # a data push re-ranges the scales; read them when settled
+        seen[:] = page.evaluate(CHARTS_JS)
+        return len(seen) == 4 and all(c["xmax"] is not None and c["ymax"] is not None for c in seen)
+
+    # The page's own wait (software WebGL beside a busy worker), and what it last saw if it fails.
+    assert wait_until(drawn, WAIT_S, interval=0.2), f"four plots with their scales: the page has {seen}"
     charts = page.evaluate(CHARTS_JS)
     assert len(charts) == 4, charts
     titles = sorted(c["title"] for c in charts)
@@ -274,7 +278,6 @@ def test_two_tabs_moving_the_payload_at_once_both_show_the_planned_value(app, pa
             second.keyboard.press("Home")  # ... and 0 kg, before either tab hears of the other
             wait_for(
                 lambda: shown(page) == shown(other) == workbench.state.request.payload_kg,
-                timeout=30,
                 what=f"both tabs to show the planned payload (trial {trial})",
             )
             assert workbench.state.request.payload_kg in (0.0, 300.0)
