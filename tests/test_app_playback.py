@@ -1,13 +1,14 @@
 """Playback (workbench/app/playback.py): the clock, and the robot and plot cursor following it."""
 
 from __future__ import annotations
-
+import threading
+import time
 
 import numpy as np
 from _app import TIMEOUT, fast, plot_data
 from _core import wait_until
 
-from workbench.app.playback import Clock
+from workbench.app.playback import Clock, Player
 
 
 def test_playback_poses_the_robot_and_moves_the_cursor(make_workbench, lift_request):
@@ -37,3 +38,29 @@ def test_clock_loops_and_stops():
     clock.seek(1.9)
     clock.advance(1.0)
     assert clock.t == 2.0 and clock.advance(1.0) == 2.0 and not clock.playing
+
+
+def test_stop_waits_for_the_frame_under_way():
+    """A frame slower than any join timeout (a busy machine) still ends before ``stop`` returns, so a
+    workbench that closes and then stops its server draws nothing on a stopped server."""
+    started, drawing, frames = threading.Event(), threading.Event(), []
+
+    def slow_frame(t: float) -> None:
+        drawing.set()
+        started.set()
+        time.sleep(1.5)
+        frames.append(t)
+        drawing.clear()
+
+    player = Player(Clock(duration=10.0), slow_frame, fps=30.0)
+    player.start()
+    assert started.wait(TIMEOUT)
+    player.stop()
+    assert not drawing.is_set() and len(frames) >= 1
+    count = len(frames)
+    time.sleep(0.2)
+    assert len(frames) == count  # and no frame after it
+
+
+def test_a_player_never_started_stops():
+    Player(Clock(duration=1.0), lambda t: None).stop()

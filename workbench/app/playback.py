@@ -78,9 +78,12 @@ class Player:
         self._thread.start()
 
     def stop(self) -> None:
+        """Stop the thread and wait for it: a frame under way finishes first, so nothing is drawn after
+        this returns (the caller may stop the server next)."""
         self._stop.set()
         self._wake.set()
-        self._thread.join(1.0)
+        if self._thread.ident is not None:  # started
+            self._thread.join()
 
     def update(self, change: Callable[[Clock], object]) -> None:
         """Change the clock (seek, speed, play/pause…) and draw a frame now."""
