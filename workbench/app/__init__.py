@@ -14,12 +14,17 @@ Data flow, one module per job:
 - :mod:`~workbench.app.analysis_tabs`: the Trade-off and Jerk tabs that draw them;
 - :mod:`~workbench.app.workbench`: ties them together; its methods are what the GUI callbacks call;
 - :mod:`~workbench.app.server`: ``serve(request, host, port)`` and ``start_workbench`` (in-process, for tests
-  and :mod:`workbench.snapshot`).
+  and :mod:`workbench.snapshot`);
+- :mod:`~workbench.app.viser_threads`: viser's message buffers made safe to push to from those threads
+  (installed when this package is imported, before any server starts).
 """
 
 from __future__ import annotations
 
+from workbench.app import viser_threads
 from workbench.app.server import serve
 from workbench.app.workbench import Workbench
+
+viser_threads.install()  # before any server starts: it makes its buffers then
 
 __all__ = ["Workbench", "serve"]
