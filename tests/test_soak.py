@@ -68,6 +68,7 @@ def test_three_tabs_a_hundred_changes_each(capfd):
         with playwright_sync.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=list(LAUNCH_ARGS))
             context = browser.new_context(viewport={"width": 900, "height": 640})
+            context.set_default_timeout(WAIT_S * 1000)  # a keypress waits for a page beside two others
             tabs = [context.new_page() for _ in range(TABS)]
             for tab in tabs:
                 # Notifications closed as they appear: while the software-WebGL notice is up, SwiftShader
