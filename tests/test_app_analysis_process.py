@@ -34,8 +34,12 @@ def test_the_analysis_process_is_stopped_while_paused_and_a_call_or_the_timeout_
         worker = threading.Thread(target=lambda: done.setdefault("out", planner(long, "banded")))
         worker.start()
         assert wait_until(lambda: process_state(pid) == "R", 10.0)  # the long solve is under way
-        planner.pause()
-        assert wait_until(stopped, 2.0) and worker.is_alive()
+
+        def paused() -> bool:  # pause() never waits: it skips while the call's poll holds the lock, as a drag
+            planner.pause()    # event would; the drag's next event pauses again, and so does this poll
+            return stopped()
+
+        assert wait_until(paused, 2.0) and worker.is_alive()
         worker.join(60)
         assert not worker.is_alive() and done["out"].ok
         assert wait_until(lambda: not stopped(), 2.0)

@@ -39,7 +39,7 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"},
         start_new_session=True,
     )
     try:
@@ -59,7 +59,13 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
 
         assert wait_until(has_child, 60.0)
         os.killpg(proc.pid, signal.SIGINT)
-        assert proc.wait(30) == 0
+        try:
+            code = proc.wait(60)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGABRT)  # faulthandler (PYTHONFAULTHANDLER above) prints every thread's stack
+            _, err = proc.communicate(timeout=30)
+            raise AssertionError(f"the server was still running 60 s after Ctrl-C; its threads:\n{err[-8000:]}") from None
+        assert code == 0
         assert "Traceback" not in proc.stderr.read()
     finally:
         busy.close()

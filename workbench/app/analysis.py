@@ -127,10 +127,15 @@ class Analyst:
         with self._cond:
             return not self._working and (self._target is None or self._target.id == self._done_id)
 
-    def close(self, timeout: float = 1.0) -> None:
+    def stop(self) -> None:
+        """Start no more solves and publish nothing more (the solve under way is the planner's to end)."""
         with self._cond:
             self._closed = True
             self._cond.notify_all()
+
+    def close(self, timeout: float = 1.0) -> None:
+        """:meth:`stop`, and wait up to ``timeout`` seconds for the worker to end."""
+        self.stop()
         self._thread.join(timeout)
 
     # -- worker side -----------------------------------------------------------------------

@@ -84,8 +84,10 @@ class ProcessPlanner:
                             self._signal(None)
         except CancelledError:
             return _closed_outcome(request)
-        except BrokenProcessPool:  # the process died: the next call starts another
+        except BrokenProcessPool:  # the process died (or close() ended it): the next call starts another
             with self._lock:
+                if self._closed:
+                    return _closed_outcome(request)
                 if self._pool is pool:
                     self._pool, self._pid, self._paused_at = None, None, None
             return PlanOutcome(PlanStatus.SOLVER_FAILED, "the analysis process stopped unexpectedly", request)
@@ -128,16 +130,23 @@ class ProcessPlanner:
         self._paused_at = paused_at
 
     def close(self) -> None:
-        """Cancel queued plans, let a running one finish, and stop the process.
+        """Cancel queued plans, end the process (a plan under way with it: its result would come to
+        a workbench that has gone), and wait for the pool to wind down.
 
-        It waits: a pool left shutting down at interpreter exit races its own atexit
-        hook on CPython 3.11 (``OSError: Bad file descriptor`` printed on Ctrl-C).
+        Ending the process makes Ctrl-C prompt: letting the plan finish took seconds, and a
+        process still importing took longer. Waiting is needed: a pool left shutting down at
+        interpreter exit races its own atexit hook on CPython 3.11 (``OSError: Bad file
+        descriptor`` printed on Ctrl-C).
         """
         with self._lock:
             self._signal(None)
             self._closed, self._pid = True, None
             pool, self._pool = self._pool, None
         if pool is not None:
+            # The pool has no public way to stop a call under way; its processes (a private
+            # attribute since Python 3.2) are ended, and it notices as it does a crash.
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                process.terminate()
             pool.shutdown(wait=True, cancel_futures=True)
 
 

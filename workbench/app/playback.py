@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 SPEEDS = {"¼×": 0.25, "½×": 0.5, "1×": 1.0, "2×": 2.0, "4×": 4.0}
+STOP_TIMEOUT_S = 10.0  # the longest Player.stop waits for a frame under way (a frame takes milliseconds)
 
 
 @dataclass
@@ -77,13 +78,13 @@ class Player:
     def start(self) -> None:
         self._thread.start()
 
-    def stop(self) -> None:
-        """Stop the thread and wait for it: a frame under way finishes first, so nothing is drawn after
-        this returns (the caller may stop the server next)."""
+    def stop(self, timeout: float = STOP_TIMEOUT_S) -> None:
+        """Stop the thread and wait for it (up to ``timeout`` s): a frame under way finishes first, so
+        nothing is drawn after this returns (the caller may stop the server next)."""
         self._stop.set()
         self._wake.set()
         if self._thread.ident is not None:  # started
-            self._thread.join()
+            self._thread.join(timeout)
 
     def update(self, change: Callable[[Clock], object]) -> None:
         """Change the clock (seek, speed, play/pause…) and draw a frame now."""
@@ -105,6 +106,8 @@ class Player:
                 self._on_frame(t)
             except Exception:  # noqa: BLE001 -- a drawing bug must not stop the clock
                 traceback.print_exc()
-            if not playing:
-                self._wake.wait()  # sleep until something changes
+            # Paused: sleep until something changes. Not if stop() came since the wake-up above: its
+            # wake may have been cleared there, and this wait would never end.
+            if not playing and not self._stop.is_set():
+                self._wake.wait()
                 last = time.perf_counter()

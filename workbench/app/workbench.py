@@ -174,9 +174,12 @@ class Workbench(Edits):
         self.settle.close()
         self.player.stop()
         self.replanner.close()
+        # The analyst stops first, so the solve its process is cut short in is not published.
+        if self.analyst is not None:
+            self.analyst.stop()
+        self.analysis_planner.close()
         if self.analyst is not None:
             self.analyst.close()
-        self.analysis_planner.close()
 
     def wait_idle(self, timeout: float | None = None) -> bool:
         """Block until no plan is pending or running, counting an edit being applied: an edit changes the
