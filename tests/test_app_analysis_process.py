@@ -75,3 +75,22 @@ def test_a_dead_analysis_process_is_replaced(lift_request):
         planner.close()
     planner.pause()  # after close: a no-op (close does not hang on a stopped process)
     assert planner(request, "banded").message == "the workbench is closing"
+
+
+
+def test_close_ends_a_plan_under_way_and_its_process(lift_request):
+    """Closing does not wait for the plan the process computes (had it waited, that call would return
+    the plan): the call returns as closed, and the process is gone."""
+    planner = ProcessPlanner()
+    request = lift_request.updated(grid=100, jerk=False)
+    assert planner(request, "banded").ok
+    pid = planner._pid
+    done = {}
+    long = request.updated(grid=8000, jerk=True)  # seconds of solves
+    worker = threading.Thread(target=lambda: done.setdefault("out", planner(long, "banded")))
+    worker.start()
+    assert wait_until(lambda: process_state(pid) == "R", 30.0)  # the long plan is under way
+    planner.close()
+    worker.join(30)
+    assert not worker.is_alive() and not done["out"].ok and done["out"].message == "the workbench is closing"
+    assert not Path(f"/proc/{pid}").exists()  # ended and reaped
