@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import signal
 import socket
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
@@ -34,19 +34,20 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
     port = busy.getsockname()[1]
     # Plain `workbench [options]` is `workbench serve [options]`; its own session, so the
     # interrupt below reaches the whole process group as a terminal's Ctrl-C does.
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "workbench", "--scenario", str(scenario), "--port", str(port)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"},
-        start_new_session=True,
-    )
+    # Output to files, not pipes: a pipe nobody reads any more blocks the writer once full, and
+    # one also stays open while the analysis process (which inherits it) lives.
+    output, errors = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
+    with output.open("w") as out, errors.open("w") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "workbench", "--scenario", str(scenario), "--port", str(port)],
+            stdout=out,
+            stderr=err,
+            env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"},
+            start_new_session=True,
+        )
     try:
-        line = ""
-        deadline = time.monotonic() + 60
-        while "Excavator workbench:" not in line and time.monotonic() < deadline:
-            line = proc.stdout.readline()
+        assert wait_until(lambda: "Excavator workbench:" in output.read_text(), 60.0), errors.read_text()
+        line = next(x for x in output.read_text().splitlines() if "Excavator workbench:" in x)
         url = re.search(r"http://127\.0\.0\.1:(\d+)", line)
         assert url, line
         actual = int(url.group(1))
@@ -63,11 +64,14 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
             code = proc.wait(60)
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGABRT)  # faulthandler (PYTHONFAULTHANDLER above) prints every thread's stack
-            _, err = proc.communicate(timeout=30)
-            raise AssertionError(f"the server was still running 60 s after Ctrl-C; its threads:\n{err[-8000:]}") from None
+            wait_until(lambda: proc.poll() is not None, 10.0)
+            raise AssertionError(
+                f"the server was still running 60 s after Ctrl-C; its stderr:\n{errors.read_text()[-12000:]}"
+            ) from None
         assert code == 0
-        assert "Traceback" not in proc.stderr.read()
+        assert "Traceback" not in errors.read_text()
     finally:
         busy.close()
-        if proc.poll() is None:
-            proc.kill()
+        with contextlib.suppress(ProcessLookupError):  # the whole session: the analysis process too
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
