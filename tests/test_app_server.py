@@ -37,14 +37,20 @@ def test_serve_prints_the_actual_port_and_stops_cleanly_on_ctrl_c(tmp_path, lift
     # Output to files, not pipes: a pipe nobody reads any more blocks the writer once full, and
     # one also stays open while the analysis process (which inherits it) lives.
     output, errors = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
-    with output.open("w") as out, errors.open("w") as err:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "workbench", "--scenario", str(scenario), "--port", str(port)],
-            stdout=out,
-            stderr=err,
-            env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"},
-            start_new_session=True,
-        )
+    # An ignored SIGINT stays ignored across exec, and Python then installs no KeyboardInterrupt (a
+    # test run started in the background of a script ignores it): the server gets Ctrl-C as a terminal has it.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with output.open("w") as out, errors.open("w") as err:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "workbench", "--scenario", str(scenario), "--port", str(port)],
+                stdout=out,
+                stderr=err,
+                env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"},
+                start_new_session=True,
+            )
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     try:
         assert wait_until(lambda: "Excavator workbench:" in output.read_text(), 60.0), errors.read_text()
         line = next(x for x in output.read_text().splitlines() if "Excavator workbench:" in x)
