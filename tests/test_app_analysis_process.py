@@ -77,7 +77,6 @@ def test_a_dead_analysis_process_is_replaced(lift_request):
     assert planner(request, "banded").message == "the workbench is closing"
 
 
-
 def test_close_ends_a_plan_under_way_and_its_process(lift_request):
     """Closing does not wait for the plan the process computes (had it waited, that call would return
     the plan): the call returns as closed, and the process is gone."""
