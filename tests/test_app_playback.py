@@ -57,9 +57,7 @@ def test_stop_waits_for_the_frame_under_way():
     assert started.wait(TIMEOUT)
     player.stop()
     assert not drawing.is_set() and len(frames) >= 1
-    count = len(frames)
-    time.sleep(0.2)
-    assert len(frames) == count  # and no frame after it
+    assert not player._thread.is_alive()  # and no frame after it: the thread has ended
 
 
 def test_a_player_never_started_stops():

@@ -1,6 +1,5 @@
 """An exported replay plays from disk in a real headless browser, without Python behind it."""
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +8,7 @@ import numpy as np
 import pytest
 from _core import wait_until
 
-from workbench.snapshot import LAUNCH_ARGS
+from workbench.snapshot import LAUNCH_ARGS, find_chromium
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
 
@@ -27,7 +26,7 @@ def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
     ARTIFACTS.mkdir(exist_ok=True)
     with sync_playwright() as p:
         browser = p.chromium.launch(
-            executable_path=shutil.which("chromium"), headless=True,
+            executable_path=find_chromium(), headless=True,
             args=list(LAUNCH_ARGS),
         )
         try:

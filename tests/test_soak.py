@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import gc
 import os
-import shutil
 import sys
 import time
 
@@ -23,7 +22,9 @@ import pytest
 pytestmark = [pytest.mark.browser, pytest.mark.soak]
 
 playwright_sync = pytest.importorskip("playwright.sync_api")
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+from workbench.snapshot import find_chromium  # noqa: E402
+
+CHROMIUM = find_chromium()
 if CHROMIUM is None:
     pytest.skip("no chromium on PATH", allow_module_level=True)
 
