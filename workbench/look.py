@@ -37,11 +37,11 @@ def load_urdf(urdf_path: Path, links: tuple[str, ...] | None = None) -> yourdfpy
 
 
 def _load_urdf(urdf_path: Path, links: tuple[str, ...] | None) -> yourdfpy.URDF:
+    def beside_urdf(name: str) -> str:  # mesh paths are relative to the URDF
+        return str(Path(urdf_path).parent / name)
+
     urdf = yourdfpy.URDF.load(
-        str(urdf_path),
-        load_meshes=True,
-        build_scene_graph=links is None,
-        filename_handler=lambda name: str(Path(urdf_path).parent / name),
+        str(urdf_path), load_meshes=True, build_scene_graph=links is None, filename_handler=beside_urdf
     )
     if links is None:
         return urdf
@@ -49,12 +49,7 @@ def _load_urdf(urdf_path: Path, links: tuple[str, ...] | None) -> yourdfpy.URDF:
     for link in robot.links:
         if link.name not in links:
             link.visuals = []
-    return yourdfpy.URDF(
-        robot=robot,
-        build_scene_graph=True,
-        load_meshes=True,
-        filename_handler=lambda name: str(Path(urdf_path).parent / name),
-    )
+    return yourdfpy.URDF(robot=robot, build_scene_graph=True, load_meshes=True, filename_handler=beside_urdf)
 
 
 def _matte(urdf: yourdfpy.URDF) -> yourdfpy.URDF:
