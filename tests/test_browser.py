@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.snapshot import find_chromium
+from workbench.snapshot import HIDE_3D_JS, find_chromium
 
 pytestmark = pytest.mark.browser
 
@@ -51,8 +51,10 @@ DOCS_SHOT = ROOT / "docs" / "workbench.png"
 @pytest.fixture(scope="module")
 def app():
     # Table 3's torques on τ − g, so the payload changes the duration; grid 200 keeps each plan near a second.
+    # Without the background analyses (their tab has its own browser test): after every plan they would
+    # take the second core from the page.
     request = load_scenario("lift").updated(grid=200, gravity="compensated")
-    server, workbench = start_workbench(request, port=0)
+    server, workbench = start_workbench(request, port=0, analysis=False)
     assert workbench.wait_published(1, WAIT_S) and workbench.wait_idle(WAIT_S)
     yield server, workbench
     workbench.close()
@@ -226,68 +228,6 @@ def test_export_downloads_a_valid_trajectory(app, page):
     shot(page, "export")
 
 
-def test_a_second_tab_sees_and_edits_the_same_state(app, page):
-    server, workbench = app
-    other = page.context.new_page()
-    try:
-        other.goto(page.url)
-        wait_for(lambda: len(server.get_clients()) >= 2, what="the second tab")
-        other.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
-        assert duration_text(other) == pytest.approx(duration_text(page), abs=1e-9)
-        slider = '[role="slider"][aria-valuemax="300"]'
-        assert other.locator(slider).first.get_attribute("aria-valuenow") == page.locator(slider).first.get_attribute(
-            "aria-valuenow"
-        )
-        before = duration_text(page)
-        other.locator(slider).first.focus()
-        other.keyboard.press("Home")  # 0 kg, from the second tab
-        wait_for(lambda: workbench.state.request.payload_kg == 0.0, what="the edit from the second tab")
-        assert workbench.wait_idle(WAIT_S)
-        wait_for(lambda: duration_text(page) != before, what="the first tab to follow")
-        wait_for(lambda: duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006),
-                 what="the first tab to show the (settled) plan")
-        wait_for(
-            lambda: page.locator(slider).first.get_attribute("aria-valuenow") == "0", what="the first tab's slider"
-        )
-        close_notices(other)
-        other.screenshot(path=str(ARTIFACTS / "browser_second_tab.png"))
-    finally:
-        other.close()
-
-
-def test_two_tabs_moving_the_payload_at_once_both_show_the_planned_value(app, page):
-    """End in one tab and Home in the other, pressed together (8 trials): both sliders end at the planned payload."""
-    server, workbench = app
-    other = page.context.new_page()
-    slider = '[role="slider"][aria-valuemax="300"]'
-    try:
-        other.goto(page.url)
-        wait_for(lambda: len(server.get_clients()) >= 2, what="the second tab")
-        other.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
-        close_notices(other)
-        close_notices(page)
-
-        def shown(tab) -> float:
-            return float(tab.locator(slider).first.get_attribute("aria-valuenow"))
-
-        for trial in range(8):
-            first, second = (page, other) if trial % 2 == 0 else (other, page)
-            first.locator(slider).first.focus()
-            second.locator(slider).first.focus()
-            first.keyboard.press("End")  # 300 kg ...
-            second.keyboard.press("Home")  # ... and 0 kg, before either tab hears of the other
-            wait_for(
-                lambda: shown(page) == shown(other) == workbench.state.request.payload_kg,
-                what=f"both tabs to show the planned payload (trial {trial})",
-            )
-            assert workbench.state.request.payload_kg in (0.0, 300.0)
-            assert workbench.wait_idle(WAIT_S)
-            assert workbench.view.outcome.request.payload_kg == workbench.state.request.payload_kg
-        other.screenshot(path=str(ARTIFACTS / "browser_two_tabs.png"))
-    finally:
-        other.close()
-
-
 def test_eta_slider_from_1_to_a_quarter_lengthens_the_duration(app, page):
     """η₁ visibly trades time for energy: 1 → 0.25 makes the displayed plan > 20 % longer (at the
     lift's 70 kg: earlier tests of this module move the payload)."""
@@ -359,3 +299,69 @@ def test_the_cylinders_are_drawn_and_move_with_playback(app, page):
     moved = np.abs(np.subtract(lengths[1], lengths[0]))
     assert moved.max() > 0.02, moved  # the lift extends or retracts a cylinder by centimetres
     shot(page, "cylinders")
+
+
+# The tests with a second tab come last: its client gets every update from here on.
+
+
+@pytest.fixture(scope="module")
+def other(app, page):
+    """A second tab of the same workbench, its 3D view hidden once it has connected: these tests read its
+    controls and readout, and SwiftShader drawing a second scene would take a core from the first tab and the
+    server. (Hidden from the start, the page never connects.)"""
+    server, _ = app
+    tab = page.context.new_page()
+    tab.goto(page.url)
+    wait_for(lambda: len(server.get_clients()) >= 2, what="the second tab")
+    tab.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
+    tab.evaluate(HIDE_3D_JS)
+    yield tab
+    tab.close()
+
+
+def test_a_second_tab_sees_and_edits_the_same_state(app, page, other):
+    server, workbench = app
+    assert duration_text(other) == pytest.approx(duration_text(page), abs=1e-9)
+    slider = '[role="slider"][aria-valuemax="300"]'
+    assert other.locator(slider).first.get_attribute("aria-valuenow") == page.locator(slider).first.get_attribute(
+        "aria-valuenow"
+    )
+    before = duration_text(page)
+    other.locator(slider).first.focus()
+    other.keyboard.press("Home")  # 0 kg, from the second tab
+    wait_for(lambda: workbench.state.request.payload_kg == 0.0, what="the edit from the second tab")
+    assert workbench.wait_idle(WAIT_S)
+    wait_for(lambda: duration_text(page) != before, what="the first tab to follow")
+    wait_for(lambda: duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006),
+             what="the first tab to show the (settled) plan")
+    wait_for(
+        lambda: page.locator(slider).first.get_attribute("aria-valuenow") == "0", what="the first tab's slider"
+    )
+    close_notices(other)
+    other.screenshot(path=str(ARTIFACTS / "browser_second_tab.png"))
+
+
+def test_two_tabs_moving_the_payload_at_once_both_show_the_planned_value(app, page, other):
+    """End in one tab and Home in the other, pressed together (8 trials): both sliders end at the planned payload."""
+    server, workbench = app
+    slider = '[role="slider"][aria-valuemax="300"]'
+    close_notices(other)
+    close_notices(page)
+
+    def shown(tab) -> float:
+        return float(tab.locator(slider).first.get_attribute("aria-valuenow"))
+
+    for trial in range(8):
+        first, second = (page, other) if trial % 2 == 0 else (other, page)
+        first.locator(slider).first.focus()
+        second.locator(slider).first.focus()
+        first.keyboard.press("End")  # 300 kg ...
+        second.keyboard.press("Home")  # ... and 0 kg, before either tab hears of the other
+        wait_for(
+            lambda: shown(page) == shown(other) == workbench.state.request.payload_kg,
+            what=f"both tabs to show the planned payload (trial {trial})",
+        )
+        assert workbench.state.request.payload_kg in (0.0, 300.0)
+        assert workbench.wait_idle(WAIT_S)
+        assert workbench.view.outcome.request.payload_kg == workbench.state.request.payload_kg
+    other.screenshot(path=str(ARTIFACTS / "browser_two_tabs.png"))

@@ -57,6 +57,8 @@ def app():
     server, workbench = start_workbench(request, port=0, analysis=False)
     assert workbench.wait_published(1, WAIT_S) and workbench.wait_idle(WAIT_S)
     assert workbench.fault is None, workbench.fault
+    # A still scene: while it plays, the page redraws every frame (SwiftShader then takes more than a core).
+    workbench.seek(0.4 * workbench.view.duration)
     yield server, workbench
     workbench.close()
     server.stop()
