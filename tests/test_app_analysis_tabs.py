@@ -9,6 +9,7 @@ import pytest
 from _app import TIMEOUT
 
 from workbench.app.server import start_workbench
+from workbench.planner.summary import plan_summary
 from workbench.scenario import load_scenario
 from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS, find_chromium
 
@@ -18,7 +19,9 @@ from workbench.snapshot import CLOSE_NOTICES_JS, LAUNCH_ARGS, find_chromium
 def test_in_the_browser_a_front_button_sets_eta_and_the_replay_downloads(tmp_path):
     playwright = pytest.importorskip("playwright.sync_api")
     request = load_scenario("lift").updated(grid=200, gravity="compensated")
-    srv, wb = start_workbench(request, port=0)
+    # The analyses in this process (as `workbench snapshot` plans them): this test is of their tabs, their
+    # process has its own tests (test_app_analysis_process.py), and starting one costs seconds of imports.
+    srv, wb = start_workbench(request, port=0, analysis_fn=plan_summary)
     try:
         assert wb.wait_idle(TIMEOUT) and wb.wait_analysis(TIMEOUT)
         wb.seek(3.0)  # a still scene: software rendering keeps up

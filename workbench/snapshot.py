@@ -184,11 +184,14 @@ def snapshot(
         raise SnapshotError(f"--out {shorten(str(out))}: no such directory {shorten(str(out.parent))}", 2)
 
     from workbench.app.server import start_workbench
+    from workbench.planner.summary import plan_summary
 
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # no viser banner: nobody visits this server by hand
-            # The analyses show on their own tabs only: a picture of the Plan tab does without their process.
-            server, workbench = start_workbench(request, "127.0.0.1", 0, backend, analysis=tab != "Plan")
+            # The analyses show on their own tabs only: a picture of the Plan tab does without them. Nobody
+            # drags here, so they plan in this process: no second one to start (seconds of imports).
+            server, workbench = start_workbench(request, "127.0.0.1", 0, backend, analysis=tab != "Plan",
+                                                analysis_fn=plan_summary)
     except OSError as exc:
         raise SnapshotError(f"cannot start the workbench on 127.0.0.1: {exc}", 1) from None
     try:
