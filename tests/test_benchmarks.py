@@ -1,6 +1,12 @@
-"""The benchmarks still run against the current code (tiny grids, one run: not a timing)."""
+"""The benchmarks still run against the current code (tiny grids, one run: not a timing).
 
-import subprocess
+Each script runs in this process as ``__main__`` (its own process would spend seconds on the imports
+this one has already made); what it prints is read back.
+"""
+
+import contextlib
+import io
+import runpy
 import sys
 from pathlib import Path
 
@@ -10,9 +16,16 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
 
 def run(script: str, *args: str) -> str:
-    done = subprocess.run([sys.executable, str(BENCHMARKS / script), *args], capture_output=True, text=True, timeout=300, check=False)
-    assert done.returncode == 0, done.stderr[-2000:]
-    return done.stdout
+    path = BENCHMARKS / script
+    out = io.StringIO()
+    argv = sys.argv
+    sys.argv = [str(path), *args]
+    try:
+        with contextlib.redirect_stdout(out):
+            runpy.run_path(str(path), run_name="__main__")
+    finally:
+        sys.argv = argv
+    return out.getvalue()
 
 
 def test_bench_plan_prints_a_verified_plan_per_eta_and_the_drag_table():
