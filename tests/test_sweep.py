@@ -1,22 +1,30 @@
 """The sweep's table obeys what theory says, and the markdown/plot are written."""
 
+import contextlib
 import csv
+import io
 import math
 import re
-import subprocess
-import sys
 
 import pytest
 from _core import lift
 
-from workbench import sweep, sweep_report
+from workbench import cli, sweep, sweep_report
+
+
+def sweep_command(*args: str) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of ``workbench sweep *args``, run in this process."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(["sweep", *args])
+    return code, out.getvalue(), err.getvalue()
 
 
 @pytest.fixture(scope="module")
 def torque_bound_rows():
     # Compensated gravity with the boom's dynamic torque limit lowered so torque binds.
     base = lift().updated(grid=120, gravity="compensated", limits={"effort": {"boom_joint": 30.0}})
-    return sweep.run_sweep(base, [0.0, 53.0, 79.0], [0.1, 0.5, 1.0], workers=2)
+    return sweep.run_sweep(base, [0.0, 53.0, 79.0], [0.1, 0.5, 1.0], workers=1)
 
 
 def optimal(rows, payload):
@@ -55,13 +63,10 @@ def test_jerk_free_is_faster_and_exceeds_the_jerk_limit(torque_bound_rows):
 
 
 def test_sweep_command_writes_table_csv_and_plot_and_calls_flat_tradeoffs_flat(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "workbench", "sweep", "--payloads", "53", "--etas", "0,1", "--grid", "100",
-         "--gravity", "compensated", "--out", str(tmp_path)],
-        capture_output=True, text=True, check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert re.search(r"plans .*━.* (\d+)/\1 ", proc.stderr), proc.stderr  # rich's bar, ending at every job done
+    code, _, stderr = sweep_command("--payloads", "53", "--etas", "0,1", "--grid", "100", "--gravity", "compensated",
+                                    "--workers", "1", "--out", str(tmp_path))
+    assert code == 0, stderr
+    assert re.search(r"plans .*━.* (\d+)/\1 ", stderr), stderr  # rich's bar, ending at every job done
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
     assert {"payload_kg", "eta", "time_s", "energy", "peak_jerk_ratio", "verified", "plan_time_s", "method"} <= set(rows[0])
     assert {r["method"] for r in rows} == {"optimal", "one-pass", "jerk-free", "manual"}
@@ -89,7 +94,7 @@ def cycle_rows():
     from workbench.scenario import load_scenario
 
     base = load_scenario("truck-loading").updated(grid=60)
-    return sweep.run_sweep(base, [0.0, 70.0], [0.25, 1.0], workers=2)
+    return sweep.run_sweep(base, [0.0, 70.0], [0.25, 1.0], workers=1)
 
 
 def test_a_cycle_sweep_reports_the_cycle_per_eta_and_payload(cycle_rows):
@@ -155,15 +160,21 @@ def test_a_single_paths_rows_have_no_cycle_columns():
     assert not set(sweep.CYCLE_COLUMNS) & set(row) and row["verified"]
 
 
-def test_sweep_command_on_the_truck_loading_cycle(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "workbench", "sweep", "--scenario", "truck-loading", "--payloads", "70", "--etas", "1",
-         "--grid", "60", "--workers", "2", "--out", str(tmp_path)],
-        capture_output=True, text=True, check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
+def test_sweep_command_on_the_truck_loading_cycle_in_two_processes_plans_what_one_plans(tmp_path):
+    from workbench.scenario import load_scenario
+
+    code, stdout, stderr = sweep_command("--scenario", "truck-loading", "--payloads", "70", "--etas", "1",
+                                         "--grid", "60", "--workers", "2", "--out", str(tmp_path))
+    assert code == 0, stderr
     rows = {r["method"]: r for r in csv.DictReader((tmp_path / "sweep.csv").open())}
     assert set(rows) == {"optimal", "one-pass", "jerk-free", "manual"}
     assert rows["optimal"]["verified"] == "True" and float(rows["optimal"]["tonnes_per_hour"]) > 0
     assert float(rows["manual"]["cycle_time_s"]) > float(rows["optimal"]["cycle_time_s"])
-    assert "Loading-cycle trade-off" in proc.stdout
+    assert "Loading-cycle trade-off" in stdout
+    here = sweep.run_sweep(load_scenario("truck-loading").updated(grid=60), [70.0], [1.0], workers=1,
+                           progress=io.StringIO())
+    assert [r["method"] for r in here] == [r["method"] for r in csv.DictReader((tmp_path / "sweep.csv").open())]
+    for row in here:  # the same plans (the CSV's numbers as written), whichever process made them
+        written = rows[row["method"]]
+        for key in ("time_s", "energy", "cycle_time_s", "tonnes_per_hour"):
+            assert float(written[key]) == pytest.approx(row[key], rel=1e-9, nan_ok=True), (row["method"], key)

@@ -17,13 +17,18 @@ then the cycle's: cycle time against energy per tonne instead of the paper's Tab
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from workbench.request import PlanRequest, RequestError
+
+if TYPE_CHECKING:
+    from workbench.robot import RobotModel
 
 CYCLE_COLUMNS = ("cycle_time_s", "loaded_s", "dump_s", "return_s", "tonnes_per_hour", "energy_per_tonne",
                  "pump_energy_kj_per_tonne")
@@ -38,13 +43,20 @@ class Job:
     backend: str
 
 
-def run_job(job: Job) -> dict:
-    """Plan one row (in a worker process)."""
-    from workbench.planner.pipeline import plan
+@functools.cache
+def _robot() -> RobotModel:
+    """This process's bundled robot: one model for all its jobs, so the planner's per-path caches serve them."""
     from workbench.robot import load_robot
+
+    return load_robot()
+
+
+def run_job(job: Job) -> dict:
+    """Plan one row (in a worker process, or in this one with one worker)."""
+    from workbench.planner.pipeline import plan
     from workbench.verify import ratio_names
 
-    robot = load_robot()
+    robot = _robot()
     row = {"method": job.method, "payload_kg": job.request.payload_kg, "gravity": job.request.gravity,
            "eta": "" if job.method == "manual" else job.request.eta, "cycle": job.request.dump_waypoint is not None}
     if job.method == "manual":
@@ -136,8 +148,9 @@ def refused_row(job: Job, reason: str) -> dict:
 
 
 def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", workers: int | None = None,
-              progress=sys.stderr) -> list[dict]:
-    """Plan all jobs in parallel across cores, with a progress bar on ``progress``; rows in job order.
+              progress=None) -> list[dict]:
+    """Plan all jobs in parallel across cores (``workers`` processes, default one per core; with one, in this
+    process), with a progress bar on ``progress`` (default: ``sys.stderr`` as it is at the call); rows in job order.
 
     Jobs the request refuses (e.g. η₁ = 0 where it is ill-posed) get a row saying why and are not planned.
     """
@@ -155,13 +168,19 @@ def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", worker
             rows[k] = refused_row(job, str(exc))
     workers = workers or os.cpu_count() or 1
     bar = Progress(TextColumn("plans"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                   console=Console(file=progress), transient=False)
-    with bar, ProcessPoolExecutor(max_workers=workers) as pool:
+                   console=Console(file=progress or sys.stderr), transient=False)
+    with bar:
         task = bar.add_task("plans", total=len(jobs), completed=len(jobs) - len(runnable))
-        futures = {pool.submit(run_job, jobs[k]): k for k in runnable}
-        for fut in as_completed(futures):
-            rows[futures[fut]] = fut.result()
-            bar.advance(task)
+        if workers == 1:  # no process to start (seconds of imports) for plans that would run one by one anyway
+            for k in runnable:
+                rows[k] = run_job(jobs[k])
+                bar.advance(task)
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = {pool.submit(run_job, jobs[k]): k for k in runnable}
+                for fut in as_completed(futures):
+                    rows[futures[fut]] = fut.result()
+                    bar.advance(task)
     done = [row for row in rows if row is not None]
     assert len(done) == len(rows), "every job is refused or run"
     return done
