@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import pickle
+import subprocess
+import sys
 import threading
 from pathlib import Path
 
 from _core import wait_until
 
+from workbench.app import analysis_process
 from workbench.app.analysis_process import ProcessPlanner
 
 
@@ -93,3 +97,14 @@ def test_close_ends_a_plan_under_way_and_its_process(lift_request):
     worker.join(30)
     assert not worker.is_alive() and not done["out"].ok and done["out"].message == "the workbench is closing"
     assert not Path(f"/proc/{pid}").exists()  # ended and reaped
+
+
+def test_the_analysis_process_imports_neither_viser_nor_the_app():
+    """What the process unpickles, its initializer and its plan function, lives outside workbench.app: that
+    package imports viser and the whole app, over half a second more at every start of the process."""
+    sent = pickle.dumps((analysis_process.ignore_interrupt, analysis_process.plan_summary))
+    code = ("import pickle, sys; pickle.loads(sys.stdin.buffer.read()); "
+            "print(sorted(m for m in sys.modules if m == 'viser' or m.startswith('workbench.app')))")
+    done = subprocess.run([sys.executable, "-c", code], input=sent, capture_output=True, check=False, timeout=120)
+    assert done.returncode == 0, done.stderr.decode()[-2000:]
+    assert done.stdout.decode().strip() == "[]"

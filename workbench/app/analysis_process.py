@@ -19,17 +19,8 @@ from concurrent.futures import TimeoutError as FuturesTimeout
 from concurrent.futures.process import BrokenProcessPool
 
 from workbench.planner.pipeline import PlanOutcome, PlanStatus
-from workbench.planner.summary import plan_summary
+from workbench.planner.summary import ignore_interrupt, plan_summary
 from workbench.request import PlanRequest
-
-
-def _ignore_interrupt() -> None:
-    """Ctrl-C in the terminal reaches the whole process group: the server stops this worker itself.
-
-    The worker starts with SIGINT blocked (see :meth:`ProcessPlanner._start_process`), so a
-    Ctrl-C while it is still importing cannot interrupt it either; ignored, it is unblocked."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 class ProcessPlanner:
@@ -95,7 +86,7 @@ class ProcessPlanner:
     def _start_process(self) -> Future:
         """A new pool of one process (call with the lock held); returns the future of its pid."""
         self._pool = ProcessPoolExecutor(
-            max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_interrupt
+            max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=ignore_interrupt
         )
         self._pid, self._paused_at = None, None
         # The first submit spawns the worker, which inherits this thread's signal mask.

@@ -1,12 +1,13 @@
 """A plan reduced to what the background analyses read, for planning in another process.
 
-:func:`plan_summary` is what the analysis process (:mod:`workbench.app.analysis_process`) runs:
-it lives outside :mod:`workbench.app` so that process imports the planner alone, not viser and
-the app (a second off the start of every analysis process).
+:func:`plan_summary` is what the analysis process (:mod:`workbench.app.analysis_process`) runs, and
+:func:`ignore_interrupt` its initializer: they live outside :mod:`workbench.app` so that process
+imports the planner alone, not viser and the app (whose package imports both).
 """
 
 from __future__ import annotations
 
+import signal
 from dataclasses import replace
 
 from workbench.planner.pipeline import PlanOutcome, plan
@@ -23,3 +24,13 @@ def plan_summary(request: PlanRequest, backend: str) -> PlanOutcome:
         _ROBOT.append(load_robot())
     out = plan(request, _ROBOT[0], backend=backend)
     return replace(out, path=None, problem=None, b=None, trajectory=None, samples=None)
+
+
+def ignore_interrupt() -> None:
+    """Ctrl-C in the terminal reaches the whole process group: the server stops this worker itself.
+
+    The worker starts with SIGINT blocked (see :meth:`~workbench.app.analysis_process.ProcessPlanner`'s
+    ``_start_process``), so a Ctrl-C while it is still importing cannot interrupt it either; ignored, it
+    is unblocked."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
