@@ -10,6 +10,7 @@ import pytest
 from _app import TIMEOUT, fast
 from _core import wait_until
 
+from workbench.app.page_guard import CROSSING_S, WriteBacks
 from workbench.app.workbench import Workbench
 from workbench.planner.pipeline import plan
 
@@ -32,6 +33,7 @@ class RawTab:
         )
         self.camera = camera
         self.values: dict[str, object] = {}  # uuid -> last value received
+        self.counts: dict[str, int] = {}  # uuid -> values received
         self.notes: list[tuple[str, str]] = []
         self._stop = False
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -60,6 +62,7 @@ class RawTab:
             for m in inner["messages"]:
                 if m["type"] == "GuiUpdateMessage" and "value" in m["updates"]:
                     self.values[m["uuid"]] = m["updates"]["value"]
+                    self.counts[m["uuid"]] = self.counts.get(m["uuid"], 0) + 1
                 elif m["type"] == "NotificationShowMessage":
                     self.notes.append((m["props"]["title"], m["props"]["body"]))
 
@@ -168,6 +171,69 @@ def test_two_tabs_moving_one_slider_at_once_end_showing_the_planned_value(make_w
             lambda: a.shows(p) == b.shows(p) == p.value == wb.state.request.payload_kg, 10
         ), (a.shows(p), b.shows(p), p.value, wb.state.request.payload_kg)
         assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.payload_kg == wb.state.request.payload_kg
+
+
+def write_back(backs: WriteBacks, planned: dict[str, float]) -> dict[str, int | None]:
+    """One write-back of ``planned`` (widget → value), as :func:`show` makes it: the tab spared per widget."""
+    backs.begin()
+    spared = {uuid: backs.spare(uuid, value) for uuid, value in planned.items()}
+    for uuid, tab in spared.items():
+        backs.sent(uuid, tab)
+    backs.end()
+    return spared
+
+
+def test_a_write_back_spares_only_a_lone_sender_that_shows_its_own_planned_value():
+    now = [100.0]
+    backs = WriteBacks(clock=lambda: now[0])
+    gap = 2 * CROSSING_S + 0.01  # more than a message's way there and back
+    backs.accepted("eta", 1, 0.9)
+    backs.accepted("eta", 1, 0.8)  # its last value counts
+    backs.accepted("kg", 1, 50.0)
+    assert write_back(backs, {"eta": 0.8, "kg": 70.0, "grid": 1.0}) == {"eta": 1, "kg": None, "grid": None}
+    now[0] += 0.3
+    backs.accepted("eta", 1, 0.7)  # at once again: the write-back before left it out
+    assert write_back(backs, {"eta": 0.7}) == {"eta": 1}
+    backs.accepted("kg", 1, 60.0)  # kg was sent to it 0.3 s ago: that may have crossed this update
+    assert write_back(backs, {"kg": 60.0}) == {"kg": None}
+    now[0] += gap
+    backs.accepted("kg", 1, 65.0)  # long after: what it was sent had arrived before it moved the slider
+    assert write_back(backs, {"kg": 65.0}) == {"kg": 1}
+    backs.accepted("eta", 1, 0.6)
+    backs.accepted("eta", 2, 0.5)  # two tabs: their values may have crossed
+    assert write_back(backs, {"eta": 0.5}) == {"eta": None}
+    now[0] += 0.5
+    backs.accepted("eta", 2, 0.4)  # tab 2 alone now, but it was just sent tab 1's value and the write-back
+    assert write_back(backs, {"eta": 0.4}) == {"eta": None}
+    now[0] += gap
+    backs.accepted("eta", 3, 0.3)
+    backs.sent("eta")  # a value set from Python (or a refused one written back) after it arrived
+    assert write_back(backs, {"eta": 0.3}) == {"eta": 3}  # sent after its update: that one carried the state
+    now[0] += gap
+    backs.accepted("eta", 3, 0.2)
+    assert write_back(backs, {"eta": 0.25}) == {"eta": None}  # planned is not what it sent
+    assert write_back(backs, {"eta": 0.25}) == {"eta": None}  # nobody sent anything
+    assert backs.spare("eta", 0.25) is None  # outside a write-back
+
+
+def test_the_write_back_after_one_tabs_updates_leaves_that_tab_alone_and_reaches_the_others(
+        make_workbench, lift_request, tabs):
+    """A tab that alone moves a slider is not sent the planned value after the burst: on a loaded machine its
+    next key press can be on the way, and the value arriving after it would undo it (a lost key press). The
+    other tab is sent it (viser's echo, then the write-back). When that other tab moves the slider next, just
+    after it was sent the first tab's value, it is sent the planned value after its own."""
+    wb = make_workbench(fast(lift_request, jerk=False))
+    typist, other = tabs(2)
+    eta = wb.panels.eta._impl.uuid
+    typist.send(wb.panels.eta, 0.9)
+    assert wait_until(lambda: other.counts.get(eta, 0) == 2, 10)  # the echo, then the write-back
+    assert wb.wait_idle(TIMEOUT) and wb.state.request.eta == 0.9 and other.values[eta] == 0.9
+    assert typist.counts.get(eta, 0) == 0  # never sent its own value back
+    other.send(wb.panels.eta, 0.5)
+    assert wait_until(lambda: other.counts.get(eta, 0) == 3, 10)  # the write-back went to it this time
+    assert wait_until(lambda: typist.counts.get(eta, 0) == 2, 10)  # as the echo and the write-back to the first
+    assert typist.values[eta] == other.values[eta] == wb.state.request.eta == 0.5
+    assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.eta == 0.5
 
 
 def test_a_tab_closed_mid_replan_leaves_no_error(server, robot, lift_request, tabs, capfd):

@@ -19,6 +19,7 @@ import viser
 from workbench.app.analysis_process import ProcessPlanner
 from workbench.app.drag import DragTracker
 from workbench.app.notify import Notifier
+from workbench.app.page_guard import WriteBacks
 from workbench.app.panel_handles import Panels
 from workbench.app.readout import Fault
 from workbench.app.replanner import Job, Replanner
@@ -66,6 +67,7 @@ class Edits:
     analysis_planner: ProcessPlanner
     fault: Fault | None
     refusals: int
+    write_backs: WriteBacks
 
     # -- edits (GUI callbacks call these) ---------------------------------------------------
 
@@ -251,9 +253,19 @@ class Edits:
             request, selected = self.state.request, self.state.selected
             marks = self.fault.waypoints if self.fault is not None else frozenset()
             limits = effective_limits(request, self.robot.limits, self.robot.joint_names)
-            self.panels.sync(request, selected, limits, self.state.backend, force=force)
+            self.panels.sync(request, selected, limits, self.state.backend, force=force, backs=self.write_backs)
             self.scene.set_waypoints(np.asarray(request.waypoints, float), selected, marks, dragging=self.drag.waypoint)
             self.scene.show_obstacles(request.scene)  # drawn even when the request's first plan is refused
+
+    def _write_back(self) -> None:
+        """After a burst of updates from the pages: every tab to the planned values (but the tabs that
+        :class:`~workbench.app.page_guard.WriteBacks` spares)."""
+        with self.state.lock:
+            self.write_backs.begin()
+            try:
+                self._sync(force=True)
+            finally:
+                self.write_backs.end()
 
     def _refused_from_page(self, client_id: int, label: str, reason: str) -> None:
         """A value no widget could send (event loop): the tab is told; the guard wrote the widget back."""

@@ -13,11 +13,18 @@ widget's range or options, a property other than ``value``) with a notification 
 writes the widget back; after every accepted update the controller writes the planned
 request back into every widget of every tab (:func:`show` with ``force``), sending
 even values that look unchanged to the server.
+
+That write-back leaves out one tab per widget when it is sure the tab already shows the planned
+value (:class:`WriteBacks`): it may still be sending newer values (keys pressed one after another
+on a loaded machine arrive more than the settle time apart), and the planned value arriving after
+them would undo them.
 """
 
 from __future__ import annotations
 
 import math
+import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -26,20 +33,97 @@ import viser
 from viser._messages import GuiUpdateMessage
 
 
-def show(handle: viser.GuiInputHandle, value: Any, force: bool = False) -> None:
-    """Set ``handle`` to ``value``; ``force``: send it to every tab even if the server's copy holds it."""
+CROSSING_S = 1.0
+"""Longest a message is taken to be on its way between the server and a tab (s), queues included."""
+
+
+class WriteBacks:
+    """Which tab a write-back of the planned values may leave out, per widget (thread-safe).
+
+    A tab may be left out of a widget's write-back when it was the only tab to set that widget since the
+    last write-back, its last value is the one planned, and its last update arrived more than twice
+    :data:`CROSSING_S` after the server last sent that widget to it (a write-back, an echo of another
+    tab's value, a value set from Python): whatever it was sent had reached it before it made that
+    update, so it shows its own last value. Any other tab gets the value.
+
+    The controller records each accepted update from a page (:meth:`accepted`, which also counts
+    viser's echo of it to the other tabs) and every other value sent (:meth:`sent`); a write-back is
+    :meth:`begin`, :meth:`spare` per widget (what :func:`show` calls), :meth:`end`.
+    """
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._senders: dict[str, dict[int, tuple[Any, float]]] = {}  # uuid → {tab: (last value, arrived)}
+        self._sends: dict[str, list[tuple[float, int | None]]] = {}  # uuid → recent (when, the tab left out)
+        self._round: dict[str, dict[int, tuple[Any, float]]] | None = None  # the senders of the write-back under way
+
+    def accepted(self, uuid: str, client_id: int, value: Any) -> None:
+        """Tab ``client_id`` set widget ``uuid`` to ``value`` (and viser sent it to every other tab)."""
+        with self._lock:
+            now = self._clock()
+            self._senders.setdefault(uuid, {})[client_id] = (value, now)
+            self._record(uuid, now, client_id)
+
+    def sent(self, uuid: str, spared: int | None = None) -> None:
+        """Widget ``uuid`` was sent to every tab but ``spared``."""
+        with self._lock:
+            self._record(uuid, self._clock(), spared)
+
+    def begin(self) -> None:
+        with self._lock:
+            self._round, self._senders = self._senders, {}
+
+    def spare(self, uuid: str, value: Any) -> int | None:
+        """The tab a write-back of ``value`` to widget ``uuid`` may leave out, or None (also outside a write-back)."""
+        with self._lock:
+            by_tab = {} if self._round is None else self._round.get(uuid, {})
+            if len(by_tab) != 1:
+                return None
+            ((tab, (last, arrived)),) = by_tab.items()
+            before = [when for when, left_out in self._sends.get(uuid, ()) if left_out != tab and when < arrived]
+            if last != value or (before and arrived - max(before) <= 2 * CROSSING_S):
+                return None
+            return tab
+
+    def end(self) -> None:
+        with self._lock:
+            self._round = None
+
+    def _record(self, uuid: str, now: float, left_out: int | None) -> None:
+        recent = [send for send in self._sends.get(uuid, ()) if now - send[0] <= 4 * CROSSING_S]
+        self._sends[uuid] = [*recent, (now, left_out)]
+
+
+def show(handle: viser.GuiInputHandle, value: Any, force: bool = False, backs: WriteBacks | None = None) -> None:
+    """Set ``handle`` to ``value``; ``force``: send it to every tab even if the server's copy holds it
+    (but the one tab ``backs`` may spare, during its write-back). What is sent is recorded in ``backs``."""
+    before = handle.value
     handle.value = value
+    uuid = handle._impl.uuid
     if force:
-        rebroadcast(handle)
+        spare = None if backs is None else backs.spare(uuid, handle.value)
+        rebroadcast(handle, spare)
+        if backs is not None:
+            backs.sent(uuid, spare)
+    elif backs is not None and handle.value != before:  # viser's setter sent it to every tab
+        backs.sent(uuid)
 
 
-def rebroadcast(handle: viser.GuiInputHandle) -> None:
-    """Send the server's value of ``handle`` to every tab (the setter skips a value it already holds).
+def rebroadcast(handle: viser.GuiInputHandle, spare: int | None = None) -> None:
+    """Send the server's value of ``handle`` to every tab but ``spare`` (the setter skips a value it
+    already holds).
 
-    The message is the one viser's own setter sends (``GuiUpdateMessage``, no tab excluded).
+    The message is the one viser's own setter sends (``GuiUpdateMessage``).
     """
     impl = handle._impl
-    impl.gui_api._websock_interface.queue_message(GuiUpdateMessage(impl.uuid, {"value": impl.value}))
+    message = GuiUpdateMessage(impl.uuid, {"value": impl.value})
+    if spare is None:
+        impl.gui_api._websock_interface.queue_message(message)
+        return
+    for client_id, client in impl.gui_api._owner.get_clients().items():
+        if client_id != spare:
+            client._websock_connection.queue_message(message)
 
 
 MAX_TEXT = 200
@@ -86,12 +170,14 @@ def guard_updates(
     handles: dict[str, viser.GuiInputHandle],
     refused: Callable[[int, str, str], None],
     accepted: Callable[[int, str], None],
+    backs: WriteBacks | None = None,
 ) -> None:
     """Put :func:`parse_value` in front of viser's handler of GUI updates for ``handles``.
 
     A refused update never reaches viser (nor any tab): ``refused(client_id, label, reason)``
     is called and the tab that sent it gets the widget's value back. After an accepted one
-    (and its callbacks) ``accepted(client_id, label)`` is called. Updates of other widgets
+    (and its callbacks) ``accepted(client_id, label)`` is called, the value recorded in ``backs``
+    first. Updates of other widgets
     pass untouched. (viser 1.1.1 registers ``server.gui._handle_gui_updates`` as the
     websocket server's one handler of ``GuiUpdateMessage``; it is replaced in that list.)
     """
@@ -115,12 +201,16 @@ def guard_updates(
             value = parse_value(handle, updates["value"])
         except ValueError as exc:
             rebroadcast(handle)  # the sending tab already shows its value: put the server's back
+            if backs is not None:
+                backs.sent(message.uuid)
             refused(client_id, label, str(exc))
             return
         message.updates = {"value": value}
         try:
             await original(client_id, message)
         finally:
+            if backs is not None:
+                backs.accepted(message.uuid, client_id, value)
             accepted(client_id, label)
 
     handlers[index] = guarded

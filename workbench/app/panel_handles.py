@@ -16,7 +16,7 @@ import viser
 from viser._gui_handles import GuiProgressBarHandle
 
 from workbench.app.analysis_tabs import JerkTab, TradeoffTab
-from workbench.app.page_guard import show
+from workbench.app.page_guard import WriteBacks, show
 from workbench.app.plots import Plots
 from workbench.hydraulics import Pump
 from workbench.request import PlanRequest
@@ -62,34 +62,35 @@ class Panels:
         limits: dict[str, dict[str, float]],
         backend: str,
         force: bool = False,
+        backs: WriteBacks | None = None,
     ) -> None:
         """Show ``request`` (with the effective ``limits`` and the planner ``backend``) in the widgets.
 
         ``force``: send every value to every tab, also those the server's copy already holds
-        (a tab may show another: see the module docstring).
+        (a tab may show another: see the module docstring), but the tabs ``backs`` spares.
         """
         if backend in self.backend.options:
-            show(self.backend, backend, force)
-        show(self.payload, float(request.payload_kg), force)
-        show(self.eta, float(request.eta), force)
-        show(self.gravity, request.gravity, force)
-        show(self.jerk, bool(request.jerk), force)
+            show(self.backend, backend, force, backs)
+        show(self.payload, float(request.payload_kg), force, backs)
+        show(self.eta, float(request.eta), force, backs)
+        show(self.gravity, request.gravity, force, backs)
+        show(self.jerk, bool(request.jerk), force, backs)
         grid = str(request.grid)
         if grid not in self.grid.options:
             self.grid.options = tuple(sorted({*GRID_CHOICES, grid}, key=int))
-        show(self.grid, grid, force)
+        show(self.grid, grid, force, backs)
         options = tuple(str(k + 1) for k in range(len(request.waypoints)))
         if tuple(self.waypoint.options) != options:
             self.waypoint.options = options
-        show(self.waypoint, str(selected + 1), force)
+        show(self.waypoint, str(selected + 1), force, backs)
         x, y, z, pitch = request.waypoints[selected]
-        show(self.wp_x, round(float(x), 4), force)
-        show(self.wp_y, round(float(y), 4), force)
-        show(self.wp_z, round(float(z), 4), force)
-        show(self.wp_pitch, round(math.degrees(pitch), 1), force)
+        show(self.wp_x, round(float(x), 4), force, backs)
+        show(self.wp_y, round(float(y), 4), force, backs)
+        show(self.wp_z, round(float(z), 4), force, backs)
+        show(self.wp_pitch, round(math.degrees(pitch), 1), force, backs)
         for kind, per_joint in self.limits.items():
             for joint, handle in per_joint.items():
-                show(handle, float(limits[kind][joint]), force)
+                show(handle, float(limits[kind][joint]), force, backs)
         self.tradeoff.set_eta_zero(request.eta_zero_well_posed)
         if self.work_mode is not None and self.work_modes is not None:
             option = work_mode_option(self.work_modes, request.pump_power_kw, self.default_kw)
@@ -97,7 +98,7 @@ class Panels:
                 self.work_modes = {**{k: v for k, v in self.work_modes.items() if not k.startswith("custom")},
                                    option: float(request.pump_power_kw)}
                 self.work_mode.options = tuple(self.work_modes)
-            show(self.work_mode, option, force)
+            show(self.work_mode, option, force, backs)
 
     @property
     def default_kw(self) -> float | None:

@@ -26,7 +26,7 @@ from workbench.app.edits import Edits
 from workbench.app.exports import export_file
 from workbench.app.jerk_view import JerkComparison
 from workbench.app.notify import Notifier
-from workbench.app.page_guard import guard_updates
+from workbench.app.page_guard import WriteBacks, guard_updates
 from workbench.app.panel_handles import Panels
 from workbench.app.panels import build_panels
 from workbench.app.playback import Clock, Player
@@ -138,8 +138,10 @@ class Workbench(Edits):
         )
         self.plots = self.panels.plots
         self.refusals = 0  # values from a page refused (bad type or range, or an invalid request)
-        self.settle = Debounce(SETTLE_S, lambda: self._sync(force=True))  # every tab to the planned request
-        guard_updates(server, self.panels.inputs(), self._refused_from_page, lambda client_id, label: self.settle.poke())
+        self.write_backs = WriteBacks()
+        self.settle = Debounce(SETTLE_S, self._write_back)  # every tab to the planned request
+        guard_updates(server, self.panels.inputs(), self._refused_from_page, lambda client_id, label: self.settle.poke(),
+                      self.write_backs)
         self.clock = Clock()
         self.player = Player(self.clock, self._frame, fps)
         self.replanner = Replanner(self._plan_fn, self._on_result, self._on_busy, settle=self._settle_plan)
