@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.snapshot import HIDE_3D_JS, find_chromium
+from workbench.snapshot import HIDE_3D_JS, colour_count, find_chromium
 
 pytestmark = pytest.mark.browser
 
@@ -102,7 +102,7 @@ def test_3d_canvas_is_not_blank(app, page):
         """The canvas as now drawn: many colours, much of it off the background, the excavator's yellow."""
         image = np.asarray(Image.open(io.BytesIO(scene_canvas(page).screenshot())).convert("RGB")).astype(int)
         background = np.median(image.reshape(-1, 3), axis=0)
-        seen.update(shape=image.shape, colours=len(np.unique(image.reshape(-1, 3) // 8, axis=0)),
+        seen.update(shape=image.shape, colours=colour_count(image),
                     differs=(np.abs(image - background).sum(axis=2) > 60).mean(),
                     yellow=((image[..., 0] > 150) & (image[..., 1] > 100) & (image[..., 2] < 90)).mean())
         return seen["colours"] > 50 and seen["differs"] > 0.05 and seen["yellow"] > 0.005

@@ -37,7 +37,7 @@ import pytest
 
 from workbench.cli import main
 from workbench.scenario import load_scenario
-from workbench.snapshot import find_chromium, parse_size, snapshot
+from workbench.snapshot import colour_count, find_chromium, parse_size, snapshot
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCES = Path(__file__).resolve().parent / "snapshots"
@@ -140,8 +140,16 @@ def test_snapshot_command_writes_a_png_of_the_requested_size(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     image = _image(out)
     assert image.size == (640, 360)
-    pixels = np.asarray(image).reshape(-1, 3)
-    assert len(np.unique(pixels // 8, axis=0)) > 50  # a drawn page, not a blank one
+    assert colour_count(np.asarray(image)) > 50  # a drawn page, not a blank one
+
+
+def test_colour_count_counts_the_distinct_colours_in_steps_of_8():
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        image = rng.integers(0, 256, (int(rng.integers(1, 50)), int(rng.integers(1, 50)), 3), dtype=np.uint8)
+        if rng.random() < 0.5:
+            image = image // 96 * 96  # few colours
+        assert colour_count(image) == len(np.unique(image.reshape(-1, 3) // 8, axis=0))
 
 
 @pytest.mark.parametrize(

@@ -298,21 +298,36 @@ def _plots_drawn(page) -> bool:
     )
 
 
+LARGEST_CANVAS_JS = """() => {
+    const boxes = Array.from(document.querySelectorAll('canvas'), (c) => c.getBoundingClientRect());
+    if (!boxes.length) return null;
+    const areas = boxes.map((b) => b.width * b.height);
+    const b = boxes[areas.indexOf(Math.max(...areas))];
+    return {x: b.x, y: b.y, width: b.width, height: b.height};
+}"""
+"""The page box of the largest canvas (None: no canvas), in one page script: a bounding box per canvas from
+Playwright is a round trip each, seconds in all while software WebGL draws."""
+
+
 def _canvas_drawn(page) -> bool:
-    """The three.js canvas (the largest canvas) shows the scene: many colours, not one flat background."""
+    """The three.js canvas (the largest canvas) shows the scene: many colours, not one flat background.
+
+    Its part of a page screenshot: an element's own screenshot first waits for it to be stable over
+    animation frames, seconds while software WebGL draws."""
     from PIL import Image
 
-    canvases = page.locator("canvas").all()
-
-    def area(canvas) -> float:
-        box = canvas.bounding_box()
-        return box["width"] * box["height"] if box else 0.0
-
-    if not canvases:
+    box = page.evaluate(LARGEST_CANVAS_JS)
+    if box is None or box["width"] < 1 or box["height"] < 1:
         return False
-    image = np.asarray(Image.open(io.BytesIO(max(canvases, key=area).screenshot())).convert("RGB"))
-    colours = len(np.unique(image.reshape(-1, 3) // 8, axis=0))
-    return colours > 50
+    return colour_count(np.asarray(Image.open(io.BytesIO(page.screenshot(clip=box))).convert("RGB"))) > 50
+
+
+def colour_count(image: np.ndarray) -> int:
+    """How many colours an (H, W, 3) uint8 image has, each channel in steps of 8 (a drawn scene has
+    hundreds, a blank canvas one or two). Each colour packed in one integer: ``np.unique(axis=0)`` over
+    the rows of a 1600×900 picture takes seconds."""
+    q = np.asarray(image, np.int32) // 8
+    return len(np.unique((q[..., 0] << 10) | (q[..., 1] << 5) | q[..., 2]))
 
 
 def _settled_screenshot(page, timeout: float, tries: int = 20) -> bytes:
