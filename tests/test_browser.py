@@ -1,7 +1,8 @@
 """The workbench driven in a real headless browser (Debian chromium through Playwright).
 
-One server and one page for the module (connecting costs seconds on 2 cores); the
-tests run in order and each saves a screenshot to ``artifacts/``. The payload test
+One server and one page for the module (connecting costs seconds on 2 cores), and one
+second tab for the two-tab tests at the end; the tests run in order and each saves a
+screenshot to ``artifacts/``. The payload test
 also refreshes ``docs/workbench.png`` for the README.
 
 Run only these: ``pytest -m browser``; skip them: ``pytest -m "not browser"``.

@@ -176,10 +176,10 @@ def guard_updates(
 
     A refused update never reaches viser (nor any tab): ``refused(client_id, label, reason)``
     is called and the tab that sent it gets the widget's value back. After an accepted one
-    (and its callbacks) ``accepted(client_id, label)`` is called, the value recorded in ``backs``
-    first. Updates of other widgets
-    pass untouched. (viser 1.1.1 registers ``server.gui._handle_gui_updates`` as the
-    websocket server's one handler of ``GuiUpdateMessage``; it is replaced in that list.)
+    (and its callbacks) the value is recorded in ``backs`` and ``accepted(client_id, label)``
+    is called. Updates of other widgets pass untouched. (viser 1.1.1 registers
+    ``server.gui._handle_gui_updates`` as the websocket server's one handler of
+    ``GuiUpdateMessage``; it is replaced in that list.)
     """
     by_uuid = {handle._impl.uuid: (name, handle) for name, handle in handles.items()}
     handlers = server._websock_server._incoming_handlers[GuiUpdateMessage]
