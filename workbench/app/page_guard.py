@@ -114,16 +114,15 @@ def rebroadcast(handle: viser.GuiInputHandle, spare: int | None = None) -> None:
     """Send the server's value of ``handle`` to every tab but ``spare`` (the setter skips a value it
     already holds).
 
-    The message is the one viser's own setter sends (``GuiUpdateMessage``).
+    The message is the one viser's own setter sends (``GuiUpdateMessage``), leaving out ``spare`` as
+    viser's echo of a tab's update leaves out that tab (``excluded_self_client``): a broadcast still, so
+    a tab that connects later gets it too.
     """
     impl = handle._impl
     message = GuiUpdateMessage(impl.uuid, {"value": impl.value})
-    if spare is None:
-        impl.gui_api._websock_interface.queue_message(message)
-        return
-    for client_id, client in impl.gui_api._owner.get_clients().items():
-        if client_id != spare:
-            client._websock_connection.queue_message(message)
+    if spare is not None:
+        message.excluded_self_client = spare
+    impl.gui_api._websock_interface.queue_message(message)
 
 
 MAX_TEXT = 200
