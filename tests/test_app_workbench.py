@@ -178,7 +178,11 @@ def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_requ
     wb.drag_waypoint(1, task_to_world([[x + 0.02, z, 0]])[0], "update")
     assert wb.wait_idle(TIMEOUT)
     assert wb.plots.updates == before + 1  # the preview, with the cursor where playback is
-    time.sleep(1.0)
+    frames = []
+    set_frame = wb.scene.set_frame
+    monkeypatch.setattr(wb.scene, "set_frame", lambda *a: (frames.append(1), set_frame(*a)))
+    # Ten playback frames (at 10 fps, a second or more): the cursor would have redrawn the plots 4 times.
+    assert wait_until(lambda: len(frames) >= 10, TIMEOUT)
     assert wb.plots.updates == before + 1 and wb.clock.playing
     wb.drag_waypoint(1, task_to_world([[x, z, 0]])[0], "end")
     assert wb.wait_idle(TIMEOUT)
