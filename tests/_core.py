@@ -19,6 +19,23 @@ def lift():
     return load_scenario("lift")
 
 
+def run_cli(*args) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of ``workbench *args`` run in this process (argparse's own refusals
+    are their SystemExit's code)."""
+    import contextlib
+    import io
+
+    from workbench import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main([str(a) for a in args])
+        except SystemExit as exc:
+            code = exc.code
+    return code, out.getvalue(), err.getvalue()
+
+
 def random_waypoints(rng: np.random.Generator, count: int = 4, spread: float = 0.08) -> np.ndarray:
     """The lift waypoints, each moved by up to ``spread`` m (and rad), reachable ones only."""
     from workbench.kinematics import inverse_kinematics

@@ -1,9 +1,7 @@
 """`workbench plan` (and the other commands' option checks) as a user runs them: files written, formats,
 exit codes, bad input. In-process (``workbench.cli.main``) except one run of the console entry point."""
 
-import contextlib
 import csv
-import io
 import json
 import os
 import subprocess
@@ -11,26 +9,15 @@ import sys
 
 import numpy as np
 import pytest
-from _core import robot
+from _core import robot, run_cli
 
 from workbench import cli
 from workbench.scenario import BUILTIN_SCENARIOS, MAX_SCENARIO_BYTES
 from workbench.kinematics import tip_pose
 
 
-def main(*args):
-    """(exit code, stdout, stderr) of ``workbench *args`` run in this process."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = cli.main([str(a) for a in args])
-        except SystemExit as exc:  # argparse's own refusals
-            code = exc.code
-    return code, out.getvalue(), err.getvalue()
-
-
 def plan(*args):
-    return main("plan", *args)
+    return run_cli("plan", *args)
 
 
 def assert_refused(code, err, *words):
@@ -195,7 +182,7 @@ def test_outputs_that_cannot_be_written_are_refused_before_planning(tmp_path, ca
 
 @pytest.mark.parametrize("fps", ["0", "-1", "nan", "inf", "1e9", "abc"])
 def test_replay_fps_out_of_range_is_refused(tmp_path, fps):
-    code, _, err = main("export-replay", "--fps", fps, "--out", tmp_path / "r.html")
+    code, _, err = run_cli("export-replay", "--fps", fps, "--out", tmp_path / "r.html")
     assert_refused(code, err, "--fps")
     assert list(tmp_path.iterdir()) == []
 
@@ -225,7 +212,7 @@ def test_replay_with_too_many_frames_is_refused_before_rendering(monkeypatch):
     ],
 )
 def test_sweep_options_are_refused_by_name(tmp_path, args, words):
-    code, _, err = main("sweep", "--out", tmp_path / "sw", *args)
+    code, _, err = run_cli("sweep", "--out", tmp_path / "sw", *args)
     assert_refused(code, err, *words)
     assert not (tmp_path / "sw").exists()
 
@@ -233,7 +220,7 @@ def test_sweep_options_are_refused_by_name(tmp_path, args, words):
 def test_sweep_out_an_existing_file_is_refused(tmp_path):
     f = tmp_path / "sweep"
     f.write_text("mine")
-    code, _, err = main("sweep", "--out", f)
+    code, _, err = run_cli("sweep", "--out", f)
     assert_refused(code, err, "--out", "not a directory")
     assert f.read_text() == "mine"
 
@@ -241,7 +228,7 @@ def test_sweep_out_an_existing_file_is_refused(tmp_path):
 def test_snapshot_options_are_refused_by_name(tmp_path):
     for args, words in ((["--size", "9" * 5000 + "x9"], "--size"), (["--time", "nan"], "--time"),
                         (["--out", tmp_path], "is a directory")):
-        code, _, err = main("snapshot", *args)
+        code, _, err = run_cli("snapshot", *args)
         assert_refused(code, err, words)
         assert len(err) < 2000
 

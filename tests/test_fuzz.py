@@ -10,8 +10,6 @@ Fixed seed and ~60 examples by default (under ~20 s); ``WORKBENCH_FUZZ=long``
 runs 1500 examples with a random seed.
 """
 
-import contextlib
-import io
 import json
 import math
 import os
@@ -19,10 +17,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from _core import run_cli
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from workbench import cli
 from workbench.request_errors import MAX_QUOTE
 from workbench.scenario import BUILTIN_SCENARIOS
 
@@ -154,16 +152,6 @@ def strict(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
-def run(argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = cli.main(argv)
-        except SystemExit as exc:
-            code = exc.code
-    return code, out.getvalue(), err.getvalue()
-
-
 @settings(settings.get_profile(PROFILE))
 @given(text=scenario_text(), opts=st.one_of(valid_options, options), where=outputs)
 def test_plan_keeps_the_contract(text, opts, where):
@@ -180,7 +168,7 @@ def test_plan_keeps_the_contract(text, opts, where):
                  "both": ["--out", str(out), "--csv", str(csv_)], "same": ["--out", str(out), "--csv", str(out)],
                  "dir": ["--out", str(d)], "missing-folder": ["--out", str(d / "no" / "t.json")]}[where]
         began = time.perf_counter()
-        code, stdout, stderr = run(argv)
+        code, stdout, stderr = run_cli(*argv)
         elapsed = time.perf_counter() - began
 
         event(f"exit {code}")

@@ -3,19 +3,16 @@ number for number with the plan's samples; and ``workbench plan --bag`` end to e
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import json
 
 import numpy as np
 import pytest
 import yaml
-from _core import lift, robot
+from _core import lift, robot, run_cli
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import TypesysError, get_typestore
 
-from workbench import cli
 from workbench.export import ExportError
 from workbench.planner.pipeline import plan
 from workbench.rosbag_export import (
@@ -146,16 +143,8 @@ def test_a_non_finite_sample_is_refused_by_name(outcome):
         bag_records(broken, robot().joint_names)
 
 
-def main(*args):
-    """(exit code, stdout, stderr) of ``workbench *args`` run in this process."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = cli.main([str(a) for a in args])
-    return code, out.getvalue(), err.getvalue()
-
-
 def test_plan_bag_end_to_end_matches_the_trajectory_file(tmp_path):
-    code, out, err = main("plan", "--grid", GRID, "--out", tmp_path / "t.json", "--bag", tmp_path / "bag")
+    code, out, err = run_cli("plan", "--grid", GRID, "--out", tmp_path / "t.json", "--bag", tmp_path / "bag")
     assert code == 0, err
     assert "wrote" in out and str(tmp_path / "bag") in out
     doc = json.loads((tmp_path / "t.json").read_text())
@@ -174,7 +163,7 @@ def test_plan_refuses_an_existing_bag_before_planning(tmp_path, existing):
     target = tmp_path / "bag"
     target.mkdir() if existing == "directory" else target.write_text("keep me")
     before = sorted(p.name for p in tmp_path.iterdir())
-    code, out, err = main("plan", "--grid", GRID, "--out", tmp_path / "t.json", "--bag", target)
+    code, out, err = run_cli("plan", "--grid", GRID, "--out", tmp_path / "t.json", "--bag", target)
     assert code == 2 and "--bag" in err and "exists" in err and "Traceback" not in err, err
     assert "status" not in out  # refused before planning: no summary printed
     assert sorted(p.name for p in tmp_path.iterdir()) == before

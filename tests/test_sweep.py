@@ -1,23 +1,14 @@
 """The sweep's table obeys what theory says, and the markdown/plot are written."""
 
-import contextlib
 import csv
 import io
 import math
 import re
 
 import pytest
-from _core import lift
+from _core import lift, run_cli
 
-from workbench import cli, sweep, sweep_report
-
-
-def sweep_command(*args: str) -> tuple[int, str, str]:
-    """(exit code, stdout, stderr) of ``workbench sweep *args``, run in this process."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = cli.main(["sweep", *args])
-    return code, out.getvalue(), err.getvalue()
+from workbench import sweep, sweep_report
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +54,8 @@ def test_jerk_free_is_faster_and_exceeds_the_jerk_limit(torque_bound_rows):
 
 
 def test_sweep_command_writes_table_csv_and_plot_and_calls_flat_tradeoffs_flat(tmp_path):
-    code, _, stderr = sweep_command("--payloads", "53", "--etas", "0,1", "--grid", "100", "--gravity", "compensated",
-                                    "--workers", "1", "--out", str(tmp_path))
+    code, _, stderr = run_cli("sweep", "--payloads", "53", "--etas", "0,1", "--grid", "100", "--gravity",
+                              "compensated", "--workers", "1", "--out", str(tmp_path))
     assert code == 0, stderr
     assert re.search(r"plans .*━.* (\d+)/\1 ", stderr), stderr  # rich's bar, ending at every job done
     rows = list(csv.DictReader((tmp_path / "sweep.csv").open()))
@@ -163,8 +154,8 @@ def test_a_single_paths_rows_have_no_cycle_columns():
 def test_sweep_command_on_the_truck_loading_cycle_in_two_processes_plans_what_one_plans(tmp_path):
     from workbench.scenario import load_scenario
 
-    code, stdout, stderr = sweep_command("--scenario", "truck-loading", "--payloads", "70", "--etas", "1",
-                                         "--grid", "60", "--workers", "2", "--out", str(tmp_path))
+    code, stdout, stderr = run_cli("sweep", "--scenario", "truck-loading", "--payloads", "70", "--etas", "1",
+                                   "--grid", "60", "--workers", "2", "--out", str(tmp_path))
     assert code == 0, stderr
     rows = {r["method"]: r for r in csv.DictReader((tmp_path / "sweep.csv").open())}
     assert set(rows) == {"optimal", "one-pass", "jerk-free", "manual"}
