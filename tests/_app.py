@@ -11,6 +11,7 @@ from _core import wait_until
 
 from workbench.app.workbench import Workbench
 from workbench.request import PlanRequest
+from workbench.snapshot import LARGEST_CANVAS_JS
 
 TIMEOUT = 120.0
 """Seconds to wait for a plan, an analysis or a page: generous for two shared cores."""
@@ -82,17 +83,6 @@ def close_notices(page) -> None:
     one frame a second and Playwright's own clicks time out (see workbench/snapshot.py).
     """
     page.evaluate("document.querySelectorAll('button.mantine-Notification-closeButton').forEach((b) => b.click())")
-
-
-LARGEST_CANVAS_JS = """() => {
-    const boxes = Array.from(document.querySelectorAll('canvas'), (c) => c.getBoundingClientRect());
-    const areas = boxes.map((b) => b.width * b.height);
-    const i = areas.indexOf(Math.max(...areas));
-    const b = boxes[i];
-    return {index: i, box: {x: b.x, y: b.y, width: b.width, height: b.height}};
-}"""
-"""Index and page box of the largest canvas, in one page script (a locator's bounding box per canvas is a
-round trip each, seconds in all while software WebGL draws)."""
 
 
 def scene_canvas(page):

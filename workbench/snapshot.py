@@ -302,11 +302,12 @@ LARGEST_CANVAS_JS = """() => {
     const boxes = Array.from(document.querySelectorAll('canvas'), (c) => c.getBoundingClientRect());
     if (!boxes.length) return null;
     const areas = boxes.map((b) => b.width * b.height);
-    const b = boxes[areas.indexOf(Math.max(...areas))];
-    return {x: b.x, y: b.y, width: b.width, height: b.height};
+    const i = areas.indexOf(Math.max(...areas));
+    const b = boxes[i];
+    return {index: i, box: {x: b.x, y: b.y, width: b.width, height: b.height}};
 }"""
-"""The page box of the largest canvas (None: no canvas), in one page script: a bounding box per canvas from
-Playwright is a round trip each, seconds in all while software WebGL draws."""
+"""Index and page box of the largest canvas, the three.js one (None: no canvas), in one page script: a
+bounding box per canvas from Playwright is a round trip each, seconds in all while software WebGL draws."""
 
 
 def _canvas_drawn(page) -> bool:
@@ -316,7 +317,8 @@ def _canvas_drawn(page) -> bool:
     animation frames, seconds while software WebGL draws."""
     from PIL import Image
 
-    box = page.evaluate(LARGEST_CANVAS_JS)
+    largest = page.evaluate(LARGEST_CANVAS_JS)
+    box = None if largest is None else largest["box"]
     if box is None or box["width"] < 1 or box["height"] < 1:
         return False
     return colour_count(np.asarray(Image.open(io.BytesIO(page.screenshot(clip=box))).convert("RGB"))) > 50
