@@ -206,6 +206,13 @@ def load_robot(urdf_path: str | Path = DEFAULT_URDF, joint_limits_path: str | Pa
     return _load_chain(Path(urdf_path), JOINT_NAMES, joint_limits_path)
 
 
+@functools.cache
+def bundled_robot() -> RobotModel:
+    """:func:`load_robot` of the bundled excavator, once per process: one model, so the planner's caches
+    (kept per model) serve every plan made with it (a sweep's jobs, the analysis process's plans)."""
+    return load_robot()
+
+
 def load_machine(urdf_path: str | Path = DEFAULT_URDF, joint_limits_path: str | Path | None = None) -> RobotModel:
     """Read the four-joint chain ``swing_joint, boom_joint, arm_joint, bucket_joint``.
 

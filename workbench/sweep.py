@@ -17,18 +17,13 @@ then the cycle's: cycle time against energy per tonne instead of the paper's Tab
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from workbench.request import PlanRequest, RequestError
-
-if TYPE_CHECKING:
-    from workbench.robot import RobotModel
 
 CYCLE_COLUMNS = ("cycle_time_s", "loaded_s", "dump_s", "return_s", "tonnes_per_hour", "energy_per_tonne",
                  "pump_energy_kj_per_tonne")
@@ -43,20 +38,13 @@ class Job:
     backend: str
 
 
-@functools.cache
-def _robot() -> RobotModel:
-    """This process's bundled robot: one model for all its jobs, so the planner's per-path caches serve them."""
-    from workbench.robot import load_robot
-
-    return load_robot()
-
-
 def run_job(job: Job) -> dict:
     """Plan one row (in a worker process, or in this one with one worker)."""
     from workbench.planner.pipeline import plan
+    from workbench.robot import bundled_robot
     from workbench.verify import ratio_names
 
-    robot = _robot()
+    robot = bundled_robot()  # one model for this process's jobs: the planner's caches serve them
     row = {"method": job.method, "payload_kg": job.request.payload_kg, "gravity": job.request.gravity,
            "eta": "" if job.method == "manual" else job.request.eta, "cycle": job.request.dump_waypoint is not None}
     if job.method == "manual":

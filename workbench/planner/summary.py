@@ -12,17 +12,12 @@ from dataclasses import replace
 
 from workbench.planner.pipeline import PlanOutcome, plan
 from workbench.request import PlanRequest
-from workbench.robot import RobotModel, load_robot
-
-_ROBOT: list[RobotModel] = []
-"""This process's robot model, loaded on its first plan."""
+from workbench.robot import bundled_robot
 
 
 def plan_summary(request: PlanRequest, backend: str) -> PlanOutcome:
     """Plan on the bundled robot and keep only what the tabs read (no samples, path or problem)."""
-    if not _ROBOT:
-        _ROBOT.append(load_robot())
-    out = plan(request, _ROBOT[0], backend=backend)
+    out = plan(request, bundled_robot(), backend=backend)
     return replace(out, path=None, problem=None, b=None, trajectory=None, samples=None)
 
 
