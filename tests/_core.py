@@ -47,6 +47,13 @@ def random_waypoints(rng: np.random.Generator, count: int = 4, spread: float = 0
             return wp
 
 
+def process_state(pid: int) -> str:
+    """The kernel's one-letter state of a process: R running, S sleeping, T stopped (Linux's /proc)."""
+    from pathlib import Path
+
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+
+
 def wait_until(predicate, timeout: float = 30.0, interval: float = 0.01) -> bool:
     """Poll ``predicate()`` until it is true or ``timeout`` seconds pass; its last value.
 

@@ -11,13 +11,12 @@ import asyncio
 import itertools
 import threading
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from _app import TIMEOUT
-from _core import wait_until
+from _core import process_state, wait_until
 
 from workbench.app.analysis_process import ProcessPlanner
 from workbench.app.view import task_to_world
@@ -215,11 +214,6 @@ def test_the_analyses_wait_while_a_waypoint_is_dragged(server, robot, lift_reque
         assert wb.front.complete and wb.front.request.waypoints[1][0] == pytest.approx(x + 0.05)
     finally:
         wb.close()
-
-
-def process_state(pid: int) -> str:
-    """The kernel's one-letter state of a process: R running, S sleeping, T stopped."""
-    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
 
 
 def test_dragging_stops_the_analysis_process_and_the_full_plan_after_release_resumes_it(make_workbench, lift_request):

@@ -8,15 +8,10 @@ import sys
 import threading
 from pathlib import Path
 
-from _core import wait_until
+from _core import process_state, wait_until
 
 from workbench.app import analysis_process
 from workbench.app.analysis_process import ProcessPlanner
-
-
-def process_state(pid: int) -> str:
-    """The kernel's one-letter state of a process: R running, S sleeping, T stopped."""
-    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
 
 
 def test_the_analysis_process_is_stopped_while_paused_and_a_call_or_the_timeout_resumes_it(lift_request):
