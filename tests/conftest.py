@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import sys
+
+# Keep compiled bytecode (and pytest's rewritten test modules) even where the environment says not
+# to write it (PYTHONDONTWRITEBYTECODE, set on this project's machine images): the suite starts
+# dozens of interpreters (pytest-xdist workers, analysis processes, CLI subprocesses) that import the
+# package, and without cached bytecode each compiles it again (about 0.8 s each here).
+sys.dont_write_bytecode = False
+
 import pytest
 import viser
 from _app import TIMEOUT
