@@ -276,7 +276,7 @@ class Backend(Protocol):
 
 @dataclass(frozen=True)
 class PathOnGrid:
-    """What the rows need of a path on an even grid of N segments, whatever the limits, weights and
+    """What the rows need of a path on the grid of N segments (:func:`grid_points`), whatever the limits, weights and
     timing: computed once per path, grid and payload (:func:`path_on_grid`).
 
     Attributes:
@@ -310,9 +310,35 @@ class CircuitArms:
     flow: npt.NDArray[np.float64]
 
 
+END_SEGMENTS = 8
+"""Segments at each end of the grid that are finer than the rest (:func:`grid_points`)."""
+END_RATIO = 1.5
+"""Each of those is this much shorter than its neighbour towards the middle."""
+
+
+def grid_points(grid: int) -> npt.NDArray[np.float64]:
+    """The grid s (grid+1,) on [0, 1]: even in the middle, refined geometrically towards both ends.
+
+    The arm starts and stops at rest, so there ṡ → 0 and the end segments of an even grid last
+    longest (on the lift at grid 1000, the first over half a second): one constant s̈ over each,
+    and the jerk rows to and from rest over its duration, hold the start and the stop back. The
+    last :data:`END_SEGMENTS` segments at each end shrink by :data:`END_RATIO` a step (the end ones
+    are 1/25.6 of the middle's; a grid of fewer than 8·END_SEGMENTS segments refines grid // 8 at
+    each end). Much finer ends (1/700 of the middle) left the interior-point steps ill-conditioned.
+    """
+    ends = min(END_SEGMENTS, grid // 8)
+    steps = END_RATIO ** -np.arange(ends, 0, -1.0)
+    widths = np.concatenate([steps, np.ones(grid - 2 * ends), steps[::-1]])
+    s = np.concatenate([[0.0], np.cumsum(widths)])
+    s /= s[-1]
+    s[-1] = 1.0
+    return s
+
+
 def path_on_grid(robot, path, grid: int, payload_kg: float) -> PathOnGrid:
-    """:class:`PathOnGrid` of ``path`` on ``robot`` with ``grid`` segments and the payload (kg)."""
-    s = np.linspace(0.0, 1.0, grid + 1)
+    """:class:`PathOnGrid` of ``path`` on ``robot`` with ``grid`` segments (:func:`grid_points`) and the
+    payload (kg)."""
+    s = grid_points(grid)
     mid = (s[1:] + s[:-1]) / 2
     q, dq, _, _ = path.evaluate(s)
     q_m, dq_m, ddq_m, _ = path.evaluate(mid)

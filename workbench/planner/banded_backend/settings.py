@@ -62,7 +62,8 @@ class Settings:
     feas_tol: float = 1e-9
     """Phase 1: accuracy to which the least possible row violation is found."""
     relax: float = 1e-8
-    """Rows with no strict interior are loosened by this (of their bound), cf. Clarabel's tol_feas 1e-7."""
+    """Rows violated by at most this (of their bound; no strict interior) are loosened by this beyond the
+    least violation, cf. Clarabel's tol_feas 1e-7."""
     x_cap: float = 1e6
     """Upper bound on x = b/β where b_max is infinite (as in the reference back end)."""
     cold_shrink: float = 0.5

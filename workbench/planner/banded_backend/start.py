@@ -6,9 +6,10 @@ as b → 0 (jerk rows too: gap is homogeneous of degree −½ in b, so its tange
 plane's value at 0 is 1.5·gap_ref > 0); torque rows hold there iff |g| < τ̄.
 When that shortcut fails, a phase-1 barrier method minimises the largest row
 violation t over (x, t) (Newton matrix banded plus one dense row/column, solved
-by a Schur complement); a lower bound t* > 0 proves infeasibility. When t* is 0
-to within rounding (no strict interior), the rows are loosened by ``relax`` of
-their bounds, as the reference back end's feasibility tolerance does.
+by a Schur complement); a lower bound t* > 0 proves infeasibility. When t* is at
+most ``relax`` (no strict interior, to within rounding), the rows are loosened by
+``relax`` beyond the least violation found, as the reference back end's
+feasibility tolerance does.
 """
 
 from __future__ import annotations
@@ -161,13 +162,15 @@ def start(
     else:  # some row fails at b → 0 (|g| ≥ τ̄ somewhere): search for an interior point
         found = phase_one(rows, profiles[0], settings)
         steps = found.steps
-        if found.x is None and found.lower <= settings.relax and found.least < settings.relax / 2:
-            # Feasible only to within rounding (no interior): loosen the rows a hair, as
-            # the reference's feasibility tolerance does, and search again.
-            rows = rows.relaxed(settings.relax)
+        if found.x is None and found.lower <= settings.relax and found.least < 2 * settings.relax:
+            # Feasible only to within rounding (no interior): loosen the rows a hair, as the
+            # reference's feasibility tolerance does, by ``relax`` beyond the least violation
+            # found (so they have an interior of that width), and search again.
+            by = settings.relax + max(found.least, 0.0)
+            rows = rows.relaxed(by)
             found = phase_one(rows, profiles[0], settings)
             steps += found.steps
-            note = f"no strict interior: rows relaxed by {settings.relax:g} of their bounds"
+            note = f"no strict interior: rows relaxed by {by:.2g} of their bounds"
         cold = found.x
         if cold is None:
             if found.lower > 0:
