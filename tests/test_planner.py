@@ -5,6 +5,7 @@ import pytest
 from _core import lift, random_waypoints, robot
 from _toppra_reference import toppra_duration
 
+from workbench.planner import pipeline, problem
 from workbench.planner.pipeline import PlanStatus, plan
 from workbench.verify import finite_differences
 
@@ -15,6 +16,49 @@ def test_time_optimal_duration_matches_toppra():
     assert out.ok, out.message
     ref = toppra_duration(out.path, out.limits, 1000)
     assert abs(out.time_s / ref - 1) < 0.005, (out.time_s, ref)
+
+
+@pytest.mark.parametrize("grid", [1, 2, 8, 20, 64, 200, 1000])
+def test_the_grid_is_even_in_the_middle_and_refined_geometrically_towards_both_ends(grid):
+    s = problem.grid_points(grid)
+    ds = np.diff(s)
+    assert len(s) == grid + 1 and s[0] == 0.0 and s[-1] == 1.0 and (ds > 0).all()
+    ends = min(problem.END_SEGMENTS, grid // 8)
+    np.testing.assert_allclose(ds, ds[::-1], rtol=1e-9)  # the same at both ends
+    middle = ds[ends : grid - ends]
+    np.testing.assert_allclose(middle, middle[0], rtol=1e-9)
+    np.testing.assert_allclose(ds[: ends + 1][1:] / ds[:ends], problem.END_RATIO, rtol=1e-9)
+
+
+@pytest.fixture
+def fresh_caches():
+    """Per-path results neither taken from nor left to other tests (this module plans on two grids)."""
+    pipeline.CACHES.clear()
+    yield
+    pipeline.CACHES.clear()
+
+
+def test_the_refined_ends_start_and_stop_sooner_than_an_even_grid(monkeypatch, fresh_caches):
+    """Time-optimal, jerk-limited, both verified with the same limits: on the grid refined towards
+    the ends the lift is several per cent shorter than on an even grid of as many segments, and
+    the time saved is at the start and the stop (where the arm is near rest)."""
+    request = lift().updated(eta=1.0, grid=200)
+    refined = plan(request, robot())
+    monkeypatch.setattr(problem, "grid_points", lambda grid: np.linspace(0.0, 1.0, grid + 1))
+    pipeline.CACHES.clear()
+    even = plan(request, robot())
+    assert refined.ok and even.ok, (refined.message, even.message)
+    assert refined.time_s < 0.97 * even.time_s, (refined.time_s, even.time_s)
+    for out in (refined, even):
+        assert_within_limits(out)
+
+    def time_to(out, s: float) -> float:
+        return float(np.interp(s, out.trajectory.grid_s, out.trajectory.grid_t))
+
+    start = time_to(even, 0.02) - time_to(refined, 0.02)
+    stop = (even.time_s - time_to(even, 0.98)) - (refined.time_s - time_to(refined, 0.98))
+    saved = even.time_s - refined.time_s
+    assert start > 0 and stop > 0 and start + stop > 0.5 * saved, (start, stop, saved)
 
 
 def assert_within_limits(out):
