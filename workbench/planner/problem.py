@@ -312,7 +312,7 @@ class CircuitArms:
 
 END_SEGMENTS = 8
 """Segments at each end of the grid that are finer than the rest (:func:`grid_points`)."""
-END_RATIO = 1.5
+END_RATIO = 1.3
 """Each of those is this much shorter than its neighbour towards the middle."""
 
 
@@ -323,8 +323,9 @@ def grid_points(grid: int) -> npt.NDArray[np.float64]:
     longest (on the lift at grid 1000, the first over half a second): one constant s̈ over each,
     and the jerk rows to and from rest over its duration, hold the start and the stop back. The
     last :data:`END_SEGMENTS` segments at each end shrink by :data:`END_RATIO` a step (the end ones
-    are 1/25.6 of the middle's; a grid of fewer than 8·END_SEGMENTS segments refines grid // 8 at
-    each end). Much finer ends (1/700 of the middle) left the interior-point steps ill-conditioned.
+    are 1/8.2 of the middle's; a grid of fewer than 8·END_SEGMENTS segments refines grid // 8 at
+    each end). Finer ends shorten the plans a little more but cost the interior-point method
+    iterations (the rows of short segments are steeper), and much finer ones failed its solves.
     """
     ends = min(END_SEGMENTS, grid // 8)
     steps = END_RATIO ** -np.arange(ends, 0, -1.0)
