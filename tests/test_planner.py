@@ -276,3 +276,20 @@ def test_the_lift_planned_on_the_machine_with_the_swing_still_is_the_planar_plan
     assert b.time_s == pytest.approx(a.time_s, rel=1e-6) and b.energy == pytest.approx(a.energy, rel=1e-6)
     assert np.abs(b.samples.q[:, 0]).max() == 0.0
     assert np.allclose(b.samples.q[:, 1:], a.samples.q, atol=1e-6)
+
+
+@pytest.mark.slow  # three Clarabel plans at grid 1000: about a minute on two cores
+@pytest.mark.parametrize("eta", [1.0, 0.5, 0.25])
+def test_clarabel_plans_the_lift_at_the_papers_grid_as_the_banded_back_end(eta):
+    """At η₁ 0.5 and 0.25 a linearised pass stalls with the tuned settings and is solved again
+    with Clarabel's own (``CLARABEL_RETRY_SETTINGS``)."""
+    import warnings
+
+    request = lift().updated(eta=eta, grid=1000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "Solution may be inaccurate": the time-domain check decides
+        clarabel = plan(request, robot(), backend="clarabel")
+    banded = plan(request, robot())
+    assert clarabel.ok and clarabel.solver.backend == "clarabel", clarabel.message
+    assert banded.ok and banded.time_s == pytest.approx(clarabel.time_s, rel=1e-3)
+    assert banded.energy == pytest.approx(clarabel.energy, rel=1e-2)

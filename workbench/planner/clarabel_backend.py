@@ -24,6 +24,11 @@ CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7,
                      # with those, the truck-loading cycle's linearised passes at grid 1000 stalled
                      # (InsufficientProgress, the primal residual rising to 7e-4); with these they solve.
                      "iterative_refinement_reltol": 1e-10, "iterative_refinement_abstol": 1e-10}
+CLARABEL_RETRY_SETTINGS: dict[str, float] = {}
+"""What a solve that stalls with :data:`CLARABEL_SETTINGS` is tried again with: Clarabel's own defaults,
+with which the linearised passes that stopped making progress (the lift's at grid 1000, η₁ 0.5 and
+0.25, and the truck-loading cycle's dump) end, if only as ``optimal_inaccurate`` (the time-domain
+check decides)."""
 
 
 def _b_maps(n: int, ds: np.ndarray, beta: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
@@ -141,7 +146,10 @@ def solve(
     objective = cp.Minimize((2 * ds / np.sqrt(beta)) @ t + pump_cost)
     prob = cp.Problem(objective, constraints)
     try:
-        prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
+        try:
+            prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
+        except cp.error.SolverError:
+            prob.solve(solver=cp.CLARABEL, **CLARABEL_RETRY_SETTINGS)
     except cp.error.SolverError as exc:
         return SolveResult(None, SolveStatus.FAILED, 0, time.perf_counter() - start, str(exc))
     stats = prob.solver_stats
