@@ -7,7 +7,7 @@ import sys
 # Keep compiled bytecode (and pytest's rewritten test modules) even where the environment says not
 # to write it (PYTHONDONTWRITEBYTECODE, set on this project's machine images): the suite starts
 # dozens of interpreters (pytest-xdist workers, analysis processes, CLI subprocesses) that import the
-# package, and without cached bytecode each compiles it again (about 0.8 s each here).
+# package, and without cached bytecode each compiles it again.
 sys.dont_write_bytecode = False
 
 import pytest
