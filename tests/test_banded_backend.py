@@ -95,7 +95,7 @@ def row_violations(problem: PlanningProblem, b: np.ndarray, jerk: JerkModel | No
         out["torque"] = float(np.max(np.abs(problem.torque.evaluate(a, b_mid)) / problem.torque.bound) - 1)
     if jerk is not None:
         limit = jerk.rows.bound * jerk.scale  # (N+1, n)
-        change = np.abs(JerkRows.difference(jerk.rows.acceleration.evaluate(a, b_mid)))
+        change = np.abs(JerkRows.difference(jerk.rows.points.evaluate(a, b_mid)))
         gap = jerk.gap_ref + jerk.gradient @ (b - jerk.b_ref)  # linearised gap (N+1,)
         out["jerk"] = float(np.max((change - limit * gap[:, None]) / (limit * jerk.gap_ref[:, None])))
     return out
@@ -304,7 +304,7 @@ def _expected_slacks(problem: PlanningProblem, b: np.ndarray, beta: float, jerk:
         parts += [1 - value, 1 + value]
     if jerk is not None:
         limit = (jerk.rows.bound * jerk.scale) * jerk.gap_ref[:, None]
-        change = JerkRows.difference(jerk.rows.acceleration.evaluate(a, b_mid)) / limit
+        change = JerkRows.difference(jerk.rows.points.evaluate(a, b_mid)) / limit
         gap = (jerk.gap_ref + jerk.gradient @ (b - jerk.b_ref)) / jerk.gap_ref
         parts += [gap[:, None] - change, gap[:, None] + change]
     return np.sort(np.concatenate([p.ravel() for p in parts]))

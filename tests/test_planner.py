@@ -5,7 +5,6 @@ import pytest
 from _core import lift, random_waypoints, robot
 from _toppra_reference import toppra_duration
 
-from workbench.planner import pipeline, problem
 from workbench.planner.pipeline import PlanStatus, plan
 from workbench.verify import finite_differences
 
@@ -18,46 +17,70 @@ def test_time_optimal_duration_matches_toppra():
     assert abs(out.time_s / ref - 1) < 0.005, (out.time_s, ref)
 
 
-@pytest.mark.parametrize("grid", [1, 2, 8, 20, 64, 200, 1000])
-def test_the_grid_is_even_in_the_middle_and_refined_geometrically_towards_both_ends(grid):
-    s = problem.grid_points(grid)
-    ds = np.diff(s)
-    assert len(s) == grid + 1 and s[0] == 0.0 and s[-1] == 1.0 and (ds > 0).all()
-    ends = min(problem.END_SEGMENTS, grid // 8)
-    np.testing.assert_allclose(ds, ds[::-1], rtol=1e-9)  # the same at both ends
-    middle = ds[ends : grid - ends]
-    np.testing.assert_allclose(middle, middle[0], rtol=1e-9)
-    np.testing.assert_allclose(ds[: ends + 1][1:] / ds[:ends], problem.END_RATIO, rtol=1e-9)
+@pytest.mark.parametrize("n", [3, 4, 40])
+def test_the_jerk_rows_gaps_are_the_times_between_the_timed_trajectorys_points(n):
+    """The rows' gaps (from the model's durations) are the times between the points on the timed
+    trajectory's clock (its end segments stretched), and they add up to its duration (N ≥ 3, see
+    :data:`~workbench.limits.MIN_REST_SEGMENTS`)."""
+    from workbench.limits import JerkRows, segment_durations
+    from workbench.path import joint_path
+    from workbench.trajectory import timed_trajectory
+
+    rng = np.random.default_rng(n)
+    s = np.concatenate([[0.0], np.sort(rng.uniform(0.0, 1.0, n - 1)), [1.0]])
+    b = np.concatenate([[0.0], rng.uniform(0.1, 2.0, n - 1), [0.0]])
+    traj = timed_trajectory(joint_path(robot(), np.array(lift().waypoints)), s, b)
+    gaps = JerkRows.gap(segment_durations(b, np.diff(s)))
+    np.testing.assert_allclose(np.diff(JerkRows.point_times(traj.grid_t)), gaps, rtol=1e-12)
+    np.testing.assert_allclose(gaps.sum(), traj.duration, rtol=1e-12)
 
 
-@pytest.fixture
-def fresh_caches():
-    """Per-path results neither taken from nor left to other tests (this module plans on two grids)."""
-    pipeline.CACHES.clear()
-    yield
-    pipeline.CACHES.clear()
+def test_the_end_points_are_where_a_constant_jerk_start_and_stop_leave_their_segments():
+    """s = c t³ from rest, reaching s¹ = Δs⁰ at ṡ = √b¹: at that moment the joint acceleration is the
+    first point's and the time taken is the first row's gap; the stop mirrors it. Seeded random
+    grids, speeds and paths (q', q'' per segment)."""
+    from workbench.limits import JerkRows, MidpointRows, segment_durations
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        n, joints = int(rng.integers(3, 30)), 3
+        ds = rng.uniform(0.01, 0.1, n)
+        b = np.concatenate([[0.0], rng.uniform(0.1, 3.0, n - 1), [0.0]])
+        dq, ddq = rng.normal(size=(n, joints)), rng.normal(size=(n, joints))
+        rows = JerkRows(MidpointRows(dq, ddq, np.zeros((n, joints)), np.ones(joints)), np.ones(joints))
+        a, b_mid = np.diff(b) / (2 * ds), (b[1:] + b[:-1]) / 2
+        points = rows.points.evaluate(a, b_mid)
+        gaps = JerkRows.gap(segment_durations(b, ds))
+        for seg, row, speed2, sign in ((0, 0, b[1], 1.0), (n - 1, n, b[n - 1], -1.0)):
+            tau = 3 * ds[seg] / np.sqrt(speed2)  # s(τ) = cτ³ = Δs and ṡ(τ) = 3cτ² = √b
+            sdd = sign * 6 * (ds[seg] / tau**3) * tau  # s̈(τ) = 6cτ, decelerating at the stop
+            np.testing.assert_allclose(points[seg], dq[seg] * sdd + ddq[seg] * speed2, rtol=1e-12)
+            assert gaps[row] == pytest.approx(tau, rel=1e-12)
+        np.testing.assert_array_equal(points[1 : n - 1], rows.acceleration.evaluate(a, b_mid)[1 : n - 1])
 
 
-def test_the_refined_ends_start_and_stop_sooner_than_an_even_grid(monkeypatch, fresh_caches):
-    """Time-optimal, jerk-limited, both verified with the same limits: on the grid refined towards
-    the ends the lift is several per cent shorter than on an even grid of as many segments, and
-    the time saved is at the start and the stop (where the arm is near rest)."""
+def test_rows_over_the_start_the_trajectory_makes_start_and_stop_sooner(monkeypatch):
+    """Time-optimal, jerk-limited, both verified with the same limits: the jerk rows over the
+    constant-jerk start and stop (:class:`~workbench.limits.JerkRows`) against rows from rest to
+    the first midpoint in the model's own time (every point a midpoint). Those put the start's
+    jerk on the second and third rows of the trajectory, so their plans start and stop later."""
+    from workbench import limits
+
     request = lift().updated(eta=1.0, grid=200)
-    refined = plan(request, robot())
-    monkeypatch.setattr(problem, "grid_points", lambda grid: np.linspace(0.0, 1.0, grid + 1))
-    pipeline.CACHES.clear()
-    even = plan(request, robot())
-    assert refined.ok and even.ok, (refined.message, even.message)
-    assert refined.time_s < 0.97 * even.time_s, (refined.time_s, even.time_s)
-    for out in (refined, even):
+    rest = plan(request, robot())
+    monkeypatch.setattr(limits, "MIN_REST_SEGMENTS", 10**9)
+    midpoints = plan(request, robot())
+    assert rest.ok and midpoints.ok, (rest.message, midpoints.message)
+    assert rest.time_s < 0.95 * midpoints.time_s, (rest.time_s, midpoints.time_s)
+    for out in (rest, midpoints):
         assert_within_limits(out)
 
     def time_to(out, s: float) -> float:
         return float(np.interp(s, out.trajectory.grid_s, out.trajectory.grid_t))
 
-    start = time_to(even, 0.02) - time_to(refined, 0.02)
-    stop = (even.time_s - time_to(even, 0.98)) - (refined.time_s - time_to(refined, 0.98))
-    saved = even.time_s - refined.time_s
+    start = time_to(midpoints, 0.02) - time_to(rest, 0.02)
+    stop = (midpoints.time_s - time_to(midpoints, 0.98)) - (rest.time_s - time_to(rest, 0.98))
+    saved = midpoints.time_s - rest.time_s
     assert start > 0 and stop > 0 and start + stop > 0.5 * saved, (start, stop, saved)
 
 
@@ -255,9 +278,13 @@ def test_jerk_excess_is_charged_to_the_sample_row_and_both_neighbours():
         scale = rng.uniform(0.5, 1.0, (len(grid_t), 3))
         expected = scale.copy()
         excess = np.ones_like(scale)
-        mids = np.concatenate([[0.0], (grid_t[1:] + grid_t[:-1]) / 2, [grid_t[-1]]])
+        # Row r spans the time from its point r−1 to its point r: midpoints, but the ends of the first
+        # and the last segment (where the start and the stop end), and rest at 0 and T.
+        n = len(grid_t) - 1
+        points = [grid_t[1]] + [(grid_t[k] + grid_t[k + 1]) / 2 for k in range(1, n - 1)] + [grid_t[n - 1]]
+        bounds = [0.0, *points, grid_t[-1]]
         for tk, rk in zip(t, ratio):
-            row = min(max(int(np.searchsorted(mids, tk)) - 1, 0), len(scale) - 1)
+            row = next((r for r in range(len(scale)) if bounds[r] <= tk < bounds[r + 1]), len(scale) - 1)
             for r in {max(row - 1, 0), row, min(row + 1, len(scale) - 1)}:
                 excess[r] = np.maximum(excess[r], rk)
         expected[excess > 1] /= excess[excess > 1] / JERK_MARGIN

@@ -9,6 +9,7 @@ solver: these are numpy arrays the back ends turn into constraints.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -66,36 +67,91 @@ def torque_rows(dyn_mid: PathDynamics, effort, gravity: Gravity) -> MidpointRows
     return MidpointRows(dyn_mid.m, dyn_mid.c, offset, np.asarray(effort, float))
 
 
+REST_STRETCH = 1.5
+"""A start from rest at constant jerk (s ∝ t³) covers the first segment in 1.5× the time of the
+model's constant s̈ (``3Δs/√b¹`` against ``2Δs/√b¹``), and ends it at s̈ = 4/3 of the model's; the
+same for the stop. The timed trajectory stretches both end segments by it, and the jerk rows
+measure the start and the stop over that time."""
+
+MIN_REST_SEGMENTS = 3
+"""Fewest segments for rows over the start and the stop of their own: both end segments and a middle."""
+
+
 @dataclass(frozen=True)
 class JerkRows:
-    """Discrete joint jerk: the change of midpoint acceleration between neighbouring
-    segments (and from rest at both ends) over the time between them.
+    """Discrete joint jerk: the change of joint acceleration between neighbouring points in time
+    over the time between them, from rest at the start and to rest at the end.
 
-    With ``q̈ⁿ`` the acceleration on segment n and ``Δtⁿ`` its duration, the N+1 rows are
-    ``|q̈⁰| ≤ j Δt⁰/2``, ``|q̈ⁿ⁺¹ − q̈ⁿ| ≤ j (Δtⁿ + Δtⁿ⁺¹)/2``, ``|q̈^{N−1}| ≤ j Δt^{N−1}/2``.
+    The points are the segment midpoints, except at both ends: the arm starts from rest at
+    constant jerk across the first segment (:data:`REST_STRETCH`), so its first point is the
+    end of that segment, ``REST_STRETCH·Δt⁰`` after the start, with ``q̈ = q' (4/3)a⁰ + q'' b¹``
+    (``b¹ = 2 b_mid⁰``); the last point, the start of the last segment, mirrors it. With
+    ``q̈ⁿ`` the acceleration at point n and ``Δtⁿ`` the model's segment durations, the N+1 rows are
+
+    - ``|q̈⁰| ≤ j·1.5Δt⁰`` (from rest) and ``|q̈¹ − q̈⁰| ≤ j·Δt¹/2`` (to the next midpoint),
+    - ``|q̈ⁿ⁺¹ − q̈ⁿ| ≤ j (Δtⁿ + Δtⁿ⁺¹)/2`` between midpoints,
+    - and their mirror images at the stop.
+
+    This is the start the timed trajectory makes (:mod:`workbench.trajectory`); rows over the
+    model's own first segment (from rest to its midpoint in ``Δt⁰/2``) put the start's jerk
+    at the second and third rows of the trajectory, up to 1.4× their rows. With fewer than
+    :data:`MIN_REST_SEGMENTS` segments every point is a midpoint.
 
     Attributes:
-        acceleration: the acceleration rows it differences.
+        acceleration: the joint acceleration rows at segment midpoints.
         bound: (n,) jerk limit per joint (rad/s³).
     """
 
     acceleration: MidpointRows
     bound: npt.NDArray[np.float64]
 
+    @cached_property
+    def points(self) -> MidpointRows:
+        """The joint acceleration at each point (N rows, one per segment; see the class)."""
+        acc = self.acceleration
+        if len(acc.a_coef) < MIN_REST_SEGMENTS:
+            return acc
+        a_coef, b_coef = acc.a_coef.copy(), acc.b_coef.copy()
+        a_coef[[0, -1]] *= 4 / 3  # s̈ at the end of a constant-jerk start (the start of such a stop)
+        b_coef[[0, -1]] *= 2  # ṡ² there is b¹ = 2 b_mid⁰ (b^{N−1} = 2 b_mid^{N−1})
+        return MidpointRows(a_coef, b_coef, acc.offset, acc.bound)
+
     @staticmethod
     def difference(x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """(N+1, …) differences of (N, …) segment values padded with rest (0) at both ends."""
+        """(N+1, …) differences of (N, …) point values padded with rest (0) at both ends."""
         pad = np.zeros((1, *x.shape[1:]))
         return np.diff(np.concatenate([pad, x, pad]), axis=0)
 
     @staticmethod
-    def gap(dt: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """(N+1,) time between neighbouring segment midpoints for durations dt (N,)."""
-        return (np.concatenate([[0.0], dt]) + np.concatenate([dt, [0.0]])) / 2
+    def gap_weights(n: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(N+1,) weights ``(before, after)`` of the rows' gaps: ``gap_r = before_r Δt^{r−1} + after_r Δt^r``
+        (Δt^{−1} = Δt^N = 0) for N = ``n`` segments."""
+        before, after = np.full(n + 1, 0.5), np.full(n + 1, 0.5)
+        before[0] = after[-1] = 0.0
+        if n >= MIN_REST_SEGMENTS:
+            after[0] = before[-1] = REST_STRETCH  # the start (stop) over its own time
+            before[1] = after[-2] = 0.0  # from the end of the start to the next midpoint
+        return before, after
+
+    @classmethod
+    def gap(cls, dt: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """(N+1,) time between neighbouring points (s) for segment durations dt (N,)."""
+        before, after = cls.gap_weights(len(dt))
+        return before * np.concatenate([[0.0], dt]) + after * np.concatenate([dt, [0.0]])
+
+    @staticmethod
+    def point_times(grid_t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """(N+2,) the start, every point's time and the end on a timed trajectory's clock, for its
+        grid times (N+1,) (its end segments already stretched): row r spans entries r … r+1."""
+        dt = np.diff(grid_t)
+        times = np.concatenate([[0.0], grid_t[:-1] + dt / 2, [grid_t[-1]]])
+        if len(dt) >= MIN_REST_SEGMENTS:
+            times[1], times[-2] = grid_t[1], grid_t[-2]
+        return times
 
     def jerk(self, a, b_mid, dt) -> npt.NDArray[np.float64]:
         """Discrete jerk (N+1, n) of a solution: s̈ (N,), mid ṡ² (N,), durations (N,)."""
-        return self.difference(self.acceleration.evaluate(a, b_mid)) / self.gap(dt)[:, None]
+        return self.difference(self.points.evaluate(a, b_mid)) / self.gap(dt)[:, None]
 
 
 def segment_durations(b: npt.NDArray[np.float64], ds: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:

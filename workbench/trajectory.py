@@ -4,7 +4,8 @@ The grid times are the planner's model (s̈ constant per segment),
 ``Δtⁿ = 2Δsⁿ/(√bⁿ + √bⁿ⁺¹)``, except on the first and last segment: there the
 arm starts (stops) from rest with zero acceleration, and a constant-jerk start
 ``s ∝ t³`` reaches ṡ = √b¹ after ``3Δs/√b¹``, 1.5 times the constant-acceleration
-time, so those two are stretched by ``END_STRETCH``. s(t) is a quintic spline through
+time, so those two are stretched by :data:`~workbench.limits.REST_STRETCH` (the
+jerk rows measure the start and the stop over the same time). s(t) is a quintic spline through
 ``(tⁿ, sⁿ)`` with ṡ = s̈ = 0 at both ends, so the motion starts and stops at rest
 with zero acceleration and has a continuous jerk; q(t) = q(s(t)) follows the
 path exactly. Samples are taken every ``1/rate`` seconds from 0; the final rest
@@ -21,10 +22,8 @@ import numpy.typing as npt
 from scipy.interpolate import PPoly, make_interp_spline
 
 from workbench.dynamics import InverseDynamics
-from workbench.limits import segment_durations
+from workbench.limits import REST_STRETCH, segment_durations
 from workbench.path import JointPath
-
-END_STRETCH = 1.5
 
 
 @dataclass(frozen=True)
@@ -114,7 +113,7 @@ def timed_trajectory(
     """
     dt = segment_durations(b, np.diff(s))
     if smooth:
-        dt[[0, -1]] *= END_STRETCH
+        dt[[0, -1]] *= REST_STRETCH
     grid_t = np.concatenate([[0.0], np.cumsum(dt)])
     if smooth:
         rest = [(1, 0.0), (2, 0.0)]

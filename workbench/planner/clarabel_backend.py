@@ -120,12 +120,10 @@ def solve(
         grad = sp.diags(1 / gap_ref) @ jerk.gradient @ (beta * embed)
         rhs_const = 1 - (sp.diags(1 / gap_ref) @ jerk.gradient @ jerk.b_ref)
         rhs = grad @ x + rhs_const
+        points = jerk_rows.points  # (N, n) joint acceleration at the rows' points
         for i in range(jerk_rows.bound.shape[0]):
             single = MidpointRows(
-                jerk_rows.acceleration.a_coef[:, i : i + 1],
-                jerk_rows.acceleration.b_coef[:, i : i + 1],
-                jerk_rows.acceleration.offset[:, i : i + 1],
-                np.ones(1),
+                points.a_coef[:, i : i + 1], points.b_coef[:, i : i + 1], points.offset[:, i : i + 1], np.ones(1)
             )
             m, o = _row_matrix(single, to_a, to_mid)
             lhs = sp.diags(1 / (limit[:, i] * gap_ref)) @ diff

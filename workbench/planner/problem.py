@@ -113,14 +113,14 @@ class PlanningProblem:
 class JerkModel:
     """Convex jerk rows ``|Δq̈_r| ≤ j · (gap_ref + G (b − b_ref))_r`` (r = 0 … N).
 
-    The time between neighbouring midpoints, ``gap(b)``, is convex in b, so its
+    The time between neighbouring points (:class:`~workbench.limits.JerkRows`), ``gap(b)``, is convex in b, so its
     linearisation ``gap_ref + G (b − b_ref)`` lies below it: a b that satisfies
     these rows satisfies the true discrete jerk limit (convex–concave procedure).
     With G = 0 it is the paper's one-pass rule, √b frozen at ``b_ref``.
 
     Attributes:
         rows: the jerk rows (acceleration rows and limits).
-        gap_ref: (N+1,) time between midpoints at ``b_ref`` (s).
+        gap_ref: (N+1,) time between the rows' points at ``b_ref`` (s).
         bands: (N+1, 3) d gap_r / d(b^{r−1}, b^r, b^{r+1}) at ``b_ref`` (s³; a gap
             couples neighbouring grid values only). :attr:`gradient` is the same as a matrix.
         b_ref: (N+1,) the linearisation point.
@@ -158,7 +158,7 @@ class JerkModel:
 
     @classmethod
     def linearised(cls, rows: JerkRows, b_ref, ds, scale, frozen: bool = False) -> JerkModel:
-        """Linearise the midpoint gaps at ``b_ref`` (N+1,); ``frozen`` drops the gradient."""
+        """Linearise the gaps at ``b_ref`` (N+1,); ``frozen`` drops the gradient."""
         n = len(ds)
         gap = JerkRows.gap(segment_durations(b_ref, ds))
         bands = np.zeros((n + 1, 3))
@@ -168,11 +168,12 @@ class JerkModel:
             with np.errstate(divide="ignore", invalid="ignore"):
                 d_left = np.where(root[:-1] > 0, -ds / (pair * root[:-1]), 0.0)  # dΔtⁿ/dbⁿ
                 d_right = np.where(root[1:] > 0, -ds / (pair * root[1:]), 0.0)  # dΔtⁿ/dbⁿ⁺¹
-            # gap_r = (Δt_{r−1} + Δt_r)/2 with Δt_{−1} = Δt_N = 0.
-            bands[1:, 0] = d_left / 2
-            bands[1:, 1] += d_right / 2
-            bands[:-1, 1] += d_left / 2
-            bands[:-1, 2] = d_right / 2
+            # gap_r = before_r Δt_{r−1} + after_r Δt_r (Δt_{−1} = Δt_N = 0); Δtⁿ depends on bⁿ, bⁿ⁺¹.
+            before, after = JerkRows.gap_weights(n)
+            bands[1:, 0] = before[1:] * d_left
+            bands[1:, 1] += before[1:] * d_right
+            bands[:-1, 1] += after[:-1] * d_left
+            bands[:-1, 2] = after[:-1] * d_right
         return cls(rows, gap, bands, b_ref, scale)
 
 
@@ -310,36 +311,9 @@ class CircuitArms:
     flow: npt.NDArray[np.float64]
 
 
-END_SEGMENTS = 8
-"""Segments at each end of the grid that are finer than the rest (:func:`grid_points`)."""
-END_RATIO = 1.3
-"""Each of those is this much shorter than its neighbour towards the middle."""
-
-
-def grid_points(grid: int) -> npt.NDArray[np.float64]:
-    """The grid s (grid+1,) on [0, 1]: even in the middle, refined geometrically towards both ends.
-
-    The arm starts and stops at rest, so there ṡ → 0 and the end segments of an even grid last
-    longest (on the lift at grid 1000, the first over half a second): one constant s̈ over each,
-    and the jerk rows to and from rest over its duration, hold the start and the stop back. The
-    last :data:`END_SEGMENTS` segments at each end shrink by :data:`END_RATIO` a step (the end ones
-    are 1/8.2 of the middle's; a grid of fewer than 8·END_SEGMENTS segments refines grid // 8 at
-    each end). Finer ends shorten the plans a little more but cost the interior-point method
-    iterations (the rows of short segments are steeper), and much finer ones failed its solves.
-    """
-    ends = min(END_SEGMENTS, grid // 8)
-    steps = END_RATIO ** -np.arange(ends, 0, -1.0)
-    widths = np.concatenate([steps, np.ones(grid - 2 * ends), steps[::-1]])
-    s = np.concatenate([[0.0], np.cumsum(widths)])
-    s /= s[-1]
-    s[-1] = 1.0
-    return s
-
-
 def path_on_grid(robot, path, grid: int, payload_kg: float) -> PathOnGrid:
-    """:class:`PathOnGrid` of ``path`` on ``robot`` with ``grid`` segments (:func:`grid_points`) and the
-    payload (kg)."""
-    s = grid_points(grid)
+    """:class:`PathOnGrid` of ``path`` on ``robot`` with ``grid`` even segments and the payload (kg)."""
+    s = np.linspace(0.0, 1.0, grid + 1)
     mid = (s[1:] + s[:-1]) / 2
     q, dq, _, _ = path.evaluate(s)
     q_m, dq_m, ddq_m, _ = path.evaluate(mid)

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.limits import JerkRows
 from workbench.planner.problem import Backend, JerkModel, PlanningProblem, PowerModel, SolveResult, SolveStatus
 from workbench.trajectory import TimedTrajectory
 from workbench.verify import Verification
@@ -182,12 +183,10 @@ def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> Planni
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
     """Divide each jerk row's scale (N+1, n) by the time-domain excess ``ratio`` (K, n) at times t (K,).
 
-    Row r spans the time between the midpoints of segments r−1 and r; a sample's
+    Row r spans the time between its two points (:meth:`JerkRows.point_times`); a sample's
     excess is charged to its row and both neighbours (finite differences spread).
     """
-    dt = np.diff(traj.grid_t)
-    mids = np.concatenate([[0.0], traj.grid_t[:-1] + dt / 2, [traj.duration]])
-    rows = np.clip(np.searchsorted(mids, t) - 1, 0, len(scale) - 1)
+    rows = np.clip(np.searchsorted(JerkRows.point_times(traj.grid_t), t) - 1, 0, len(scale) - 1)
     if np.any(np.diff(rows) < 0):  # each row's samples must be one run (a clock is in order already)
         order = np.argsort(rows, kind="stable")
         rows, ratio = rows[order], ratio[order]

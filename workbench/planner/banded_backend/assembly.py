@@ -90,7 +90,7 @@ def one_sided(rows: MidpointRows, ds: npt.NDArray[np.float64], beta: float) -> S
 def jerk_stencil(jerk: JerkModel, ds: npt.NDArray[np.float64], beta: float) -> StencilSpec:
     """The linearised jerk rows: one block (3, 2n, N+1) on (b^{r−1}, b^r, b^{r+1}), up then down rows."""
     n = len(ds)
-    st = midpoint_stencil(jerk.rows.acceleration, ds, scale=np.ones(jerk.rows.bound.shape))
+    st = midpoint_stencil(jerk.rows.points, ds, scale=np.ones(jerk.rows.bound.shape))
     n_joint = st.coef.shape[1]
     pad_c = np.zeros((n + 2, n_joint, 2))
     pad_c[1:-1] = st.coef
