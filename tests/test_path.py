@@ -79,3 +79,29 @@ def test_nearest_point_of_the_curve_matches_a_brute_force_search(seed, swing):
     np.testing.assert_allclose(np.linalg.norm(pose[:, :d] - points, axis=1), dist, atol=1e-12)
     on_curve = tree.query(pose[:, :d])[0]
     assert on_curve.max() < 1e-5  # a chord's sagitta, far below the 1 mm path tolerance
+
+
+def third_derivative_roughness(path) -> np.ndarray:
+    """Per joint, the largest change of q''' from one knot interval of the joint spline to the next,
+    away from the waypoints (where the curve is only C²), over the largest |q'''| (n,)."""
+    knots = path.spline.x
+    mids = (knots[1:] + knots[:-1]) / 2
+    d3 = path.spline(mids, 3)  # q''' is constant on each interval of a cubic spline
+    away = np.min(np.abs(knots[1:-1, None] - path.cartesian.waypoint_s[None]), axis=1) > 2e-3
+    return np.abs(np.diff(d3, axis=0))[away].max(axis=0) / np.abs(d3).max(axis=0)
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23])
+def test_the_joint_paths_third_derivative_has_no_kinks_of_the_arc_length(seed):
+    """q''' enters the planned jerk as q'''·ṡ³. Between waypoints the curve is smooth, so from one of
+    the joint spline's 2000 intervals to the next q''' changes by a few per cent of its range at
+    most. (A piecewise linear u(s) put kinks into it: on the truck-loading path q''' jumped by more
+    than its whole range.) Planar and turned waypoints, seeded."""
+    from workbench.robot import load_machine
+
+    rng = np.random.default_rng(seed)
+    wp = random_waypoints(rng)
+    swing = np.sort(rng.uniform(0.0, np.pi / 2, len(wp)))
+    turned = np.column_stack([wp[:, 0] * np.cos(swing), wp[:, 0] * np.sin(swing), wp[:, 1], wp[:, 2]])
+    for path in (joint_path(robot(), wp), joint_path(load_machine(), turned)):
+        assert (third_derivative_roughness(path) < 0.1).all(), third_derivative_roughness(path)

@@ -45,15 +45,15 @@ class ArcLengthCurve:
 
     The base of the arm's :class:`CartesianPath` and the machine's
     :class:`~workbench.spatial_path.SwingCurve`: a spline over the chord parameter u, and u(s)
-    on a dense even grid of s. ``__call__`` gives poses whose first :attr:`POSITION_DIMS`
+    a cubic spline through the arc length's dense samples (smooth, so that the joint path's
+    third derivative, and with it the planned jerk, carries no kinks of the reparameterisation). ``__call__`` gives poses whose first :attr:`POSITION_DIMS`
     columns are a position (m) and whose last is the bucket pitch (rad).
 
     Attributes:
         waypoints: (W, m) the waypoints it passes through.
         waypoint_s: (W,) the path parameter at each waypoint.
         spline: the curve's coordinates as a function of the chord parameter u ∈ [0, 1].
-        u_of_s: (M,) chord parameter at ``s_dense``; s is arc length / total length.
-        s_dense: (M,) evenly spaced s.
+        u_of_s: the chord parameter u as a function of s, the arc length / total length.
     """
 
     POSITION_DIMS: ClassVar[int] = 2
@@ -61,12 +61,11 @@ class ArcLengthCurve:
     waypoints: npt.NDArray[np.float64]
     waypoint_s: npt.NDArray[np.float64]
     spline: CubicSpline
-    u_of_s: npt.NDArray[np.float64]
-    s_dense: npt.NDArray[np.float64]
+    u_of_s: CubicSpline
 
     def coordinates(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """The spline's coordinates (K, m) at path parameters s (K,)."""
-        return self.spline(np.interp(s, self.s_dense, self.u_of_s))
+        return self.spline(self.u_of_s(np.clip(s, 0.0, 1.0)))
 
     def __call__(self, s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Poses (K, m) at path parameters s (K,)."""
@@ -125,8 +124,7 @@ def cartesian_path(waypoints: npt.NDArray[np.float64], bucket_length: float, sam
     chords = np.linalg.norm(np.diff(wp * weight, axis=0), axis=1)
     spline, u_knots = chord_spline(wp, chords)
     u, s_of_u = arc_length(lambda u: np.linalg.norm(spline(u, 1) * weight, axis=1), samples)
-    s_dense = np.linspace(0.0, 1.0, samples)
-    return CartesianPath(wp, np.interp(u_knots, u, s_of_u), spline, np.interp(s_dense, s_of_u, u), s_dense)
+    return CartesianPath(wp, np.interp(u_knots, u, s_of_u), spline, CubicSpline(s_of_u, u))
 
 
 def chord_spline(knots: npt.NDArray[np.float64], chords: npt.NDArray[np.float64]) -> tuple[CubicSpline, np.ndarray]:

@@ -91,8 +91,7 @@ def swing_curve(waypoints: npt.NDArray[np.float64], bucket_length: float, sample
         return np.sqrt((at[:, 1] * d[:, 0]) ** 2 + d[:, 1] ** 2 + d[:, 2] ** 2 + (bucket_length * d[:, 3]) ** 2)
 
     u, s_of_u = arc_length(speed, samples)
-    s_dense = np.linspace(0.0, 1.0, samples)
-    return SwingCurve(wp, np.interp(u_knots, u, s_of_u), spline, np.interp(s_dense, s_of_u, u), s_dense)
+    return SwingCurve(wp, np.interp(u_knots, u, s_of_u), spline, CubicSpline(s_of_u, u))
 
 
 def machine_joint_path(machine: RobotModel, waypoints: npt.NDArray[np.float64],
