@@ -148,9 +148,6 @@ def test_a_cycle_without_room_for_a_return_is_refused_by_name():
 
 
 @pytest.mark.slow  # Clarabel on the whole cycle at grid 1000: about a minute on two cores
-@pytest.mark.xfail(reason="Clarabel stops making progress on a linearised pass at grid 1000 (the loaded leg's "
-                          "on the even grid, the dump's on the refined one), with its own settings too",
-                   strict=False)
 def test_clarabel_plans_the_full_grid_cycle_as_the_banded_back_end():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

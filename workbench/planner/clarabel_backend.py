@@ -26,9 +26,8 @@ CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7,
                      "iterative_refinement_reltol": 1e-10, "iterative_refinement_abstol": 1e-10}
 CLARABEL_RETRY_SETTINGS: dict[str, float] = {}
 """What a solve that stalls with :data:`CLARABEL_SETTINGS` is tried again with: Clarabel's own defaults,
-with which the lift's linearised passes at grid 1000 (η₁ 0.5 and 0.25) that stopped making progress
-end, if only as ``optimal_inaccurate`` (the time-domain check decides). A pass of the truck-loading
-cycle's dump at grid 1000 still fails with both (tests/test_cycle.py, an expected failure)."""
+with which the linearised passes that stop making progress (seen at grid 1000 on the lift and on the
+truck-loading cycle) end, if only as ``optimal_inaccurate`` (the time-domain check decides)."""
 
 
 def _b_maps(n: int, ds: np.ndarray, beta: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:
