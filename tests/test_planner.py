@@ -5,6 +5,7 @@ import pytest
 from _core import lift, random_waypoints, robot
 from _toppra_reference import toppra_duration
 
+from workbench.planner import pipeline
 from workbench.planner.pipeline import PlanStatus, plan
 from workbench.verify import finite_differences
 
@@ -308,15 +309,18 @@ def test_the_lift_planned_on_the_machine_with_the_swing_still_is_the_planar_plan
 @pytest.mark.slow  # three Clarabel plans at grid 1000: about a minute on two cores
 @pytest.mark.parametrize("eta", [1.0, 0.5, 0.25])
 def test_clarabel_plans_the_lift_at_the_papers_grid_as_the_banded_back_end(eta):
-    """At η₁ 0.5 and 0.25 a linearised pass stalls with the tuned settings and is solved again
-    with Clarabel's own (``CLARABEL_RETRY_SETTINGS``)."""
+    """Clarabel after the banded back end, as when it is the fallback: the task's reference then comes
+    from the banded solve. A pass that stalls with the tuned settings is solved again, as a new
+    problem, with Clarabel's own (``CLARABEL_RETRY_SETTINGS``): at η₁ 0.5 a linearised pass
+    does, and solving the failed problem object again failed too."""
     import warnings
 
     request = lift().updated(eta=eta, grid=1000)
+    pipeline.CACHES.clear()
+    banded = plan(request, robot())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "Solution may be inaccurate": the time-domain check decides
         clarabel = plan(request, robot(), backend="clarabel")
-    banded = plan(request, robot())
     assert clarabel.ok and clarabel.solver.backend == "clarabel", clarabel.message
     assert banded.ok and banded.time_s == pytest.approx(clarabel.time_s, rel=1e-3)
     assert banded.energy == pytest.approx(clarabel.energy, rel=1e-2)

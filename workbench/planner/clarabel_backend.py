@@ -146,6 +146,8 @@ def solve(
         try:
             prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
         except cp.error.SolverError:
+            # A new problem: solved again, the failed one fails again whatever the settings.
+            prob = cp.Problem(objective, constraints)
             prob.solve(solver=cp.CLARABEL, **CLARABEL_RETRY_SETTINGS)
     except cp.error.SolverError as exc:
         return SolveResult(None, SolveStatus.FAILED, 0, time.perf_counter() - start, str(exc))
