@@ -13,9 +13,9 @@ from workbench.planner.pipeline import SETTLE_TOLERANCE, PlanOutcome, PlanStatus
 
 
 def test_a_settled_plan_equals_a_fresh_plan_whatever_the_warm_history():
-    """η₁ rising from 0.02 to 1, the steps that took warm plans furthest from fresh ones (0.5 % at
-    grid 1000; falling η₁ and payload steps 0.4 %); after each, the plan to show is within 0.1 % of
-    a fresh plan of the same request."""
+    """η₁ rising from 0.02 to 1, the steps that took warm plans furthest from fresh ones (0.4 % at
+    grid 1000; falling η₁ 0.06 %, payload steps 0.09 %); after each, the plan to show is within 0.1 %
+    of a fresh plan of the same request."""
     planner = WarmPlanner(robot())
     steps = [dict(eta=e) for e in (0.02, 0.05, 0.1, 0.3, 0.6, 1.0)]
     worst_warm = 0.0
