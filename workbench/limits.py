@@ -94,7 +94,7 @@ class JerkRows:
 
     This is the start the timed trajectory makes (:mod:`workbench.trajectory`); rows over the
     model's own first segment (from rest to its midpoint in ``Δt⁰/2``) put the start's jerk
-    at the second and third rows of the trajectory, up to 1.4× their rows. With fewer than
+    at the second and third rows of the trajectory, about 1.35× their rows. With fewer than
     :data:`MIN_REST_SEGMENTS` segments every point is a midpoint.
 
     Attributes:
@@ -112,7 +112,8 @@ class JerkRows:
         if len(acc.a_coef) < MIN_REST_SEGMENTS:
             return acc
         a_coef, b_coef = acc.a_coef.copy(), acc.b_coef.copy()
-        a_coef[[0, -1]] *= 4 / 3  # s̈ at the end of a constant-jerk start (the start of such a stop)
+        # s̈ at the end of a constant-jerk start, 2√b¹/τ with τ = REST_STRETCH·Δt⁰: 4/3 of a⁰ (the stop mirrors it)
+        a_coef[[0, -1]] *= 2 / REST_STRETCH
         b_coef[[0, -1]] *= 2  # ṡ² there is b¹ = 2 b_mid⁰ (b^{N−1} = 2 b_mid^{N−1})
         return MidpointRows(a_coef, b_coef, acc.offset, acc.bound)
 
