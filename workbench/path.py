@@ -46,8 +46,9 @@ class ArcLengthCurve:
     The base of the arm's :class:`CartesianPath` and the machine's
     :class:`~workbench.spatial_path.SwingCurve`: a spline over the chord parameter u, and u(s)
     a cubic spline through the arc length's dense samples (smooth, so that the joint path's
-    third derivative, and with it the planned jerk, carries no kinks of the reparameterisation). ``__call__`` gives poses whose first :attr:`POSITION_DIMS`
-    columns are a position (m) and whose last is the bucket pitch (rad).
+    third derivative, and with it the planned jerk, carries no kinks of the reparameterisation).
+    ``__call__`` gives poses whose first :attr:`POSITION_DIMS` columns are a position (m) and
+    whose last is the bucket pitch (rad).
 
     Attributes:
         waypoints: (W, m) the waypoints it passes through.

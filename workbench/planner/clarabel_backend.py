@@ -146,7 +146,7 @@ def solve(
         try:
             prob.solve(solver=cp.CLARABEL, **CLARABEL_SETTINGS)
         except cp.error.SolverError:
-            # A new problem: solved again, the failed one fails again whatever the settings.
+            # A new problem: the failed one, solved again, failed again with the defaults too.
             prob = cp.Problem(objective, constraints)
             prob.solve(solver=cp.CLARABEL, **CLARABEL_RETRY_SETTINGS)
     except cp.error.SolverError as exc:

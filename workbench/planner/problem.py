@@ -113,8 +113,8 @@ class PlanningProblem:
 class JerkModel:
     """Convex jerk rows ``|Δq̈_r| ≤ j · (gap_ref + G (b − b_ref))_r`` (r = 0 … N).
 
-    The time between neighbouring points (:class:`~workbench.limits.JerkRows`), ``gap(b)``, is convex in b, so its
-    linearisation ``gap_ref + G (b − b_ref)`` lies below it: a b that satisfies
+    The time between neighbouring points (:class:`~workbench.limits.JerkRows`), ``gap(b)``, is
+    convex in b, so its linearisation ``gap_ref + G (b − b_ref)`` lies below it: a b that satisfies
     these rows satisfies the true discrete jerk limit (convex–concave procedure).
     With G = 0 it is the paper's one-pass rule, √b frozen at ``b_ref``.
 
