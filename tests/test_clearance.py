@@ -245,3 +245,15 @@ def test_a_bucket_curled_into_the_machine_swung_aside_is_refused_by_segment_and_
     assert out.message.startswith("segment 1 (waypoint 1 → 2): the bucket passes into the machine's own undercarriage")
     assert out.message.endswith("also machine's own upper structure")
     assert plan(lift.updated(waypoints=turned, scene=None, grid=100), robot).ok
+
+
+def test_spheres_are_placed_as_each_configurations_rotation_and_origin_place_them():
+    """_placed (all configurations in one stacked product) against R·c + o one point at a time, on
+    seeded random rotations (scipy's) and origins."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    rot = Rotation.random(7, random_state=4).as_matrix()
+    origin, c = rng.normal(size=(7, 3)), rng.normal(size=(5, 3))
+    expected = np.array([[r @ p + o for p in c] for r, o in zip(rot, origin)])
+    np.testing.assert_allclose(clearance._placed(c, rot, origin), expected, rtol=0, atol=1e-14)
