@@ -277,7 +277,7 @@ class Backend(Protocol):
 
 @dataclass(frozen=True)
 class PathOnGrid:
-    """What the rows need of a path on the grid of N segments (:func:`grid_points`), whatever the limits, weights and
+    """What the rows need of a path on an even grid of N segments, whatever the limits, weights and
     timing: computed once per path, grid and payload (:func:`path_on_grid`).
 
     Attributes:
