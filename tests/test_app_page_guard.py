@@ -4,14 +4,15 @@ planned value. A raw websocket "tab" speaks viser's wire format."""
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
 from _app import TIMEOUT, fast
 from _core import wait_until
 
-from workbench.app.page_guard import CROSSING_S, WriteBacks
-from workbench.app.workbench import Workbench
+from workbench.app.page_guard import CROSSING_S, QUIET_S, WriteBacks
+from workbench.app.workbench import SETTLE_S, Workbench
 from workbench.planner.pipeline import plan
 
 
@@ -34,6 +35,7 @@ class RawTab:
         self.camera = camera
         self.values: dict[str, object] = {}  # uuid -> last value received
         self.counts: dict[str, int] = {}  # uuid -> values received
+        self.arrivals: dict[str, list[float]] = {}  # uuid -> when each value was received (time.monotonic)
         self.notes: list[tuple[str, str]] = []
         self._stop = False
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -63,6 +65,7 @@ class RawTab:
                 if m["type"] == "GuiUpdateMessage" and "value" in m["updates"]:
                     self.values[m["uuid"]] = m["updates"]["value"]
                     self.counts[m["uuid"]] = self.counts.get(m["uuid"], 0) + 1
+                    self.arrivals.setdefault(m["uuid"], []).append(time.monotonic())
                 elif m["type"] == "NotificationShowMessage":
                     self.notes.append((m["props"]["title"], m["props"]["body"]))
 
@@ -179,7 +182,7 @@ def write_back(backs: WriteBacks, planned: dict[str, float]) -> dict[str, int | 
     spared = {uuid: backs.spare(uuid, value) for uuid, value in planned.items()}
     for uuid, tab in spared.items():
         backs.sent(uuid, tab)
-    backs.end()
+    assert backs.end() == any(tab is not None for tab in spared.values())  # it tells whether it spared a tab
     return spared
 
 
@@ -216,24 +219,47 @@ def test_a_write_back_spares_only_a_lone_sender_that_shows_its_own_planned_value
     assert backs.spare("eta", 0.25) is None  # outside a write-back
 
 
-def test_the_write_back_after_one_tabs_updates_leaves_that_tab_alone_and_reaches_the_others(
+def test_the_write_back_after_one_tabs_updates_reaches_the_others_and_that_tab_once_the_pages_are_quiet(
         make_workbench, lift_request, tabs):
     """A tab that alone moves a slider is not sent the planned value after the burst: on a loaded machine its
     next key press can be on the way, and the value arriving after it would undo it (a lost key press). The
-    other tab is sent it (viser's echo, then the write-back). When that other tab moves the slider next, just
-    after it was sent the first tab's value, it is sent the planned value after its own."""
+    other tab is sent it (viser's echo, then the write-back). Only once the pages have been quiet for QUIET_S is
+    every tab sent it, the typist too (the sweep). When the other tab moves the slider next, just after it was
+    sent the value, it is sent the planned value after its own."""
     wb = make_workbench(fast(lift_request, jerk=False))
     typist, other = tabs(2)
     eta = wb.panels.eta._impl.uuid
+    pressed = time.monotonic()
     typist.send(wb.panels.eta, 0.9)
-    assert wait_until(lambda: other.counts.get(eta, 0) == 2, 10)  # the echo, then the write-back
-    assert wb.wait_idle(TIMEOUT) and wb.state.request.eta == 0.9 and other.values[eta] == 0.9
-    assert typist.counts.get(eta, 0) == 0  # never sent its own value back
+    assert wait_until(lambda: other.counts.get(eta, 0) == 3, 10)  # the echo, the write-back, the sweep
+    assert wait_until(lambda: typist.counts.get(eta, 0) == 1, 10)  # the sweep
+    assert typist.arrivals[eta][0] - pressed >= SETTLE_S + QUIET_S  # not before the pages were quiet
+    assert wb.wait_idle(TIMEOUT) and wb.state.request.eta == typist.values[eta] == other.values[eta] == 0.9
     other.send(wb.panels.eta, 0.5)
-    assert wait_until(lambda: other.counts.get(eta, 0) == 3, 10)  # the write-back went to it this time
-    assert wait_until(lambda: typist.counts.get(eta, 0) == 2, 10)  # as the echo and the write-back to the first
+    assert wait_until(lambda: other.counts.get(eta, 0) == 4, 10)  # the write-back went to it this time
+    assert wait_until(lambda: typist.counts.get(eta, 0) == 3, 10)  # as the echo and the write-back to the first
     assert typist.values[eta] == other.values[eta] == wb.state.request.eta == 0.5
     assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.eta == 0.5
+
+
+def test_a_tab_spared_on_a_loaded_machine_is_sent_the_planned_value_once_the_pages_are_quiet(
+        make_workbench, lift_request, tabs):
+    """The spare rule trusts that a message is on its way for at most CROSSING_S. Here ``late``'s update
+    arrives more than twice that after the server last sent it the widget, so the server spares it, as if
+    that value had reached it before it moved the slider. If it had not (a loaded machine), ``late`` shows
+    that older value now; the sweep sends it the planned one once the pages are quiet."""
+    wb = make_workbench(fast(lift_request, jerk=False))
+    late, other = tabs(2)
+    kg = wb.panels.payload._impl.uuid
+    other.send(wb.panels.payload, 300.0)
+    assert wait_until(lambda: late.counts.get(kg, 0) == 3, 10)  # the echo, the write-back, the sweep
+    time.sleep(2 * CROSSING_S + 0.2)  # the gap under test: longer than the rule's bound on a message's way
+    pressed = time.monotonic()
+    late.send(wb.panels.payload, 0.0)
+    assert wait_until(lambda: late.counts.get(kg, 0) == 4, 10)  # without the sweep, nothing more comes
+    assert late.arrivals[kg][3] - pressed >= SETTLE_S + QUIET_S  # spared by the write-back, not by the sweep
+    assert late.values[kg] == other.values[kg] == wb.state.request.payload_kg == 0.0
+    assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.payload_kg == 0.0
 
 
 def test_a_tab_closed_mid_replan_leaves_no_error(server, robot, lift_request, tabs, capfd):

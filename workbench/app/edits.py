@@ -23,6 +23,7 @@ from workbench.app.page_guard import WriteBacks
 from workbench.app.panel_handles import Panels
 from workbench.app.readout import Fault
 from workbench.app.replanner import Job, Replanner
+from workbench.app.settle import Debounce
 from workbench.app.scene import SceneView
 from workbench.app.state import (
     AppState,
@@ -68,6 +69,7 @@ class Edits:
     fault: Fault | None
     refusals: int
     write_backs: WriteBacks
+    sweep: Debounce
 
     # -- edits (GUI callbacks call these) ---------------------------------------------------
 
@@ -259,13 +261,18 @@ class Edits:
 
     def _write_back(self) -> None:
         """After a burst of updates from the pages: every tab to the planned values (but the tabs that
-        :class:`~workbench.app.page_guard.WriteBacks` spares)."""
+        :class:`~workbench.app.page_guard.WriteBacks` spares); if it spared one, the ``sweep`` sends them
+        to every tab once the pages are quiet."""
         with self.state.lock:
             self.write_backs.begin()
             try:
                 self._sync(force=True)
             finally:
-                self.write_backs.end()
+                spared = self.write_backs.end()
+        if spared:
+            self.sweep.poke()
+        else:
+            self.sweep.cancel()  # every tab has just been sent the planned values
 
     def _refused_from_page(self, client_id: int, label: str, reason: str) -> None:
         """A value no widget could send (event loop): the tab is told; the guard wrote the widget back."""

@@ -17,7 +17,9 @@ even values that look unchanged to the server.
 That write-back leaves out one tab per widget when it is sure the tab already shows the planned
 value (:class:`WriteBacks`): it may still be sending newer values (keys pressed one after another
 on a loaded machine arrive more than the settle time apart), and the planned value arriving after
-them would undo them.
+them would undo them. That rule trusts a bound on how long a message is on its way (:data:`CROSSING_S`),
+which a loaded machine can exceed; so a write-back that spared a tab is followed, once the pages have
+been quiet for :data:`QUIET_S`, by one that spares none (the workbench's ``sweep``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,10 @@ from viser._messages import GuiUpdateMessage
 
 CROSSING_S = 1.0
 """Longest a message is taken to be on its way between the server and a tab (s), queues included."""
+
+QUIET_S = 2 * CROSSING_S
+"""After a write-back that spared a tab, this long without updates from pages (s): every tab is sent the
+planned values. By then a key press the spared tab had on its way has arrived (and started a new round)."""
 
 
 class WriteBacks:
@@ -57,6 +63,7 @@ class WriteBacks:
         self._senders: dict[str, dict[int, tuple[Any, float]]] = {}  # uuid → {tab: (last value, arrived)}
         self._sends: dict[str, list[tuple[float, int | None]]] = {}  # uuid → recent (when, the tab left out)
         self._round: dict[str, dict[int, tuple[Any, float]]] | None = None  # the senders of the write-back under way
+        self._spared = False  # the write-back under way left a tab out
 
     def accepted(self, uuid: str, client_id: int, value: Any) -> None:
         """Tab ``client_id`` set widget ``uuid`` to ``value`` (and viser sent it to every other tab)."""
@@ -73,6 +80,7 @@ class WriteBacks:
     def begin(self) -> None:
         with self._lock:
             self._round, self._senders = self._senders, {}
+            self._spared = False
 
     def spare(self, uuid: str, value: Any) -> int | None:
         """The tab a write-back of ``value`` to widget ``uuid`` may leave out, or None (also outside a write-back)."""
@@ -84,11 +92,14 @@ class WriteBacks:
             before = [when for when, left_out in self._sends.get(uuid, ()) if left_out != tab and when < arrived]
             if last != value or (before and arrived - max(before) <= 2 * CROSSING_S):
                 return None
+            self._spared = True
             return tab
 
-    def end(self) -> None:
+    def end(self) -> bool:
+        """The write-back is over; True if it left a tab out of any widget."""
         with self._lock:
             self._round = None
+            return self._spared
 
     def _record(self, uuid: str, now: float, left_out: int | None) -> None:
         recent = [send for send in self._sends.get(uuid, ()) if now - send[0] <= 4 * CROSSING_S]

@@ -1,7 +1,8 @@
 """A debounced action: run it once, ``delay_s`` after the last of a burst of pokes (on a timer thread).
 
 The workbench writes the planned request back into every tab's widgets after the
-updates from pages stop (see :mod:`workbench.app.page_guard`).
+updates from pages stop, and again once they have been quiet for longer if that write-back
+left a tab out (see :mod:`workbench.app.page_guard`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ from collections.abc import Callable
 
 
 class Debounce:
-    """``poke()`` (re)starts the countdown; ``action()`` runs when it ends; ``close()`` cancels it for good."""
+    """``poke()`` (re)starts the countdown; ``action()`` runs when it ends; ``cancel()`` stops a countdown;
+    ``close()`` cancels it for good."""
 
     def __init__(self, delay_s: float, action: Callable[[], None]):
         self.delay_s = delay_s
@@ -36,6 +38,11 @@ class Debounce:
         """The action is still to run (a poke's countdown is under way or the action is running)."""
         with self._lock:
             return self._timer is not None and self._timer.is_alive()
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._timer is not None:
+                self._timer.cancel()
 
     def close(self) -> None:
         with self._lock:

@@ -26,7 +26,7 @@ from workbench.app.edits import Edits
 from workbench.app.exports import export_file
 from workbench.app.jerk_view import JerkComparison
 from workbench.app.notify import Notifier
-from workbench.app.page_guard import WriteBacks, guard_updates
+from workbench.app.page_guard import QUIET_S, WriteBacks, guard_updates
 from workbench.app.panel_handles import Panels
 from workbench.app.panels import build_panels
 from workbench.app.playback import Clock, Player
@@ -140,6 +140,7 @@ class Workbench(Edits):
         self.refusals = 0  # values from a page refused (bad type or range, or an invalid request)
         self.write_backs = WriteBacks()
         self.settle = Debounce(SETTLE_S, self._write_back)  # every tab to the planned request
+        self.sweep = Debounce(QUIET_S, lambda: self._sync(force=True))  # ... the tabs it spared too
         guard_updates(server, self.panels.inputs(), self._refused_from_page, lambda client_id, label: self.settle.poke(),
                       self.write_backs)
         self.clock = Clock()
@@ -174,6 +175,7 @@ class Workbench(Edits):
 
     def close(self) -> None:
         self.settle.close()
+        self.sweep.close()
         self.player.stop()
         self.replanner.close()
         # The analyst stops first, so the solve its process is cut short in is not published.
