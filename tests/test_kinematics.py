@@ -83,3 +83,37 @@ def test_the_machine_swings_the_arm_about_the_vertical():
     tip = bucket_point(machine, np.column_stack([np.full(100, np.pi / 2), arm]), machine.tip)
     planar = tip_pose(robot(), arm)
     np.testing.assert_allclose(tip, np.column_stack([np.zeros(100), planar[:, 0], planar[:, 1]]), atol=1e-12)
+
+
+def test_kept_link_frames_are_the_frames_of_those_angles_and_of_that_robot():
+    """The frames of q met again are handed out from memory: equal to newly computed ones, for the robot
+    asked about, for q that differs in one bit not, read-only, and within the memory's byte budget."""
+    from dataclasses import replace
+
+    from workbench import kinematics
+
+    rng = np.random.default_rng(5)
+    arm = robot()
+    longer = replace(arm, links=(replace(arm.links[0], origin_translation=arm.links[0].origin_translation + 0.1),
+                                 *arm.links[1:]))
+    q = rng.uniform(-1, 1, (300, 3))
+    first = kinematics.link_frames_by_component(arm, q)
+    again = kinematics.link_frames_by_component(arm, q.copy())  # equal angles, another array
+    assert again[0] is first[0] and again[1] is first[1]
+    for kept, fresh in zip(again, kinematics._frames(arm, q)):
+        np.testing.assert_array_equal(kept, fresh)
+        assert not kept.flags.writeable
+    other = kinematics.link_frames_by_component(longer, q)  # the same angles, another robot
+    np.testing.assert_array_equal(other[1], kinematics._frames(longer, q)[1])
+    assert not np.allclose(other[1], first[1])
+    nudged = q.copy()
+    nudged[7, 1] = np.nextafter(nudged[7, 1], 2.0)
+    moved = kinematics.link_frames_by_component(arm, nudged)
+    assert moved[0] is not first[0]
+    np.testing.assert_array_equal(moved[0], kinematics._frames(arm, nudged)[0])
+    big = rng.uniform(-1, 1, (20_000, 3))  # 5.9 MB of frames each: the budget holds 5
+    for shift in range(8):
+        kinematics.link_frames_by_component(arm, big + shift)
+    assert 0 < kinematics._MEMO._bytes <= kinematics.FRAMES_KEPT_BYTES
+    assert kinematics._MEMO._bytes == sum(
+        entry[1].nbytes + sum(a.nbytes for a in entry[2]) for entry in kinematics._MEMO._kept.values())

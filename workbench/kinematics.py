@@ -13,6 +13,9 @@ planar arm's (the swing at 0).
 
 from __future__ import annotations
 
+import hashlib
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,16 +30,69 @@ def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarr
     return rots.transpose(3, 0, 1, 2), origins.transpose(2, 0, 1)
 
 
+FRAMES_KEPT_BYTES = 32 * 2**20
+"""Most bytes of link frames kept for joint-angle sets met again (:func:`link_frames_by_component`)."""
+
+
+class _FrameMemo:
+    """The link frames of the most recent (robot, q), up to :data:`FRAMES_KEPT_BYTES`, thread-safe.
+
+    A plan asks for the same samples' frames several times (the dynamics, the gravity torque, the tip
+    pose, the hydraulics), and for the dense path's too (the clearance). q is matched by its bytes; the
+    arrays handed out are read-only, as they are shared.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._kept: OrderedDict[tuple, tuple[RobotModel, np.ndarray, tuple[np.ndarray, np.ndarray]]] = OrderedDict()
+        self._bytes = 0
+
+    def get(self, robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = np.ascontiguousarray(q, dtype=float)
+        key = (id(robot), q.shape, hashlib.blake2b(q.data, digest_size=16).digest())
+        with self._lock:
+            hit = self._kept.get(key)
+            if hit is not None and hit[0] is robot and np.array_equal(hit[1], q):
+                self._kept.move_to_end(key)
+                return hit[2]
+        frames = _frames(robot, q)
+        for a in frames:
+            a.flags.writeable = False
+        size = q.nbytes + sum(a.nbytes for a in frames)
+        if size > FRAMES_KEPT_BYTES:
+            return frames
+        with self._lock:
+            self._drop(self._kept.pop(key, None))  # another robot's at the same id, or another thread's
+            self._kept[key] = (robot, q.copy(), frames)
+            self._bytes += size
+            while self._bytes > FRAMES_KEPT_BYTES:
+                self._drop(self._kept.popitem(last=False)[1])
+        return frames
+
+    def _drop(self, entry: tuple[RobotModel, np.ndarray, tuple[np.ndarray, np.ndarray]] | None) -> None:
+        if entry is not None:
+            self._bytes -= entry[1].nbytes + sum(a.nbytes for a in entry[2])
+
+
+_MEMO = _FrameMemo()
+
+
 def link_frames_by_component(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`link_frames` component-major: rotations (n, 3, 3, K) and origins (n, 3, K) for q (K, n).
+    """:func:`link_frames` component-major: rotations (n, 3, 3, K) and origins (n, 3, K) for q (K, n),
+    read-only (the last few are kept, see :class:`_FrameMemo`).
 
     Whole-row arithmetic over the K samples: numpy's stacked 3×3 products cost about a
     microsecond per matrix, many times this.
     """
     q = np.atleast_2d(np.asarray(q, float))
+    if q.shape[1] != len(robot.links):
+        raise ValueError(f"q needs one column for each of the arm's {len(robot.links)} joints, got {q.shape[1]}")
+    return _MEMO.get(robot, q)
+
+
+def _frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The frames of :func:`link_frames_by_component`, computed."""
     k, n = q.shape
-    if n != len(robot.links):
-        raise ValueError(f"q needs one column for each of the arm's {len(robot.links)} joints, got {n}")
     rots, origins = np.empty((n, 3, 3, k)), np.empty((n, 3, k))
     # constant until the first joint
     rot = np.broadcast_to(robot.base_to_first[:3, :3, None], (3, 3, k))

@@ -153,7 +153,7 @@ class SpatialDynamics:
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b for vectors (3, K)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
     np.subtract(a[1] * b[2], a[2] * b[1], out=out[0])
     np.subtract(a[2] * b[0], a[0] * b[2], out=out[1])
     np.subtract(a[0] * b[1], a[1] * b[0], out=out[2])
