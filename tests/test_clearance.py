@@ -248,12 +248,16 @@ def test_a_bucket_curled_into_the_machine_swung_aside_is_refused_by_segment_and_
 
 
 def test_spheres_are_placed_as_each_configurations_rotation_and_origin_place_them():
-    """_placed (all configurations in one stacked product) against R·c + o one point at a time, on
-    seeded random rotations (scipy's) and origins."""
+    """_placed (all configurations in one stacked product, component-major) against R·c + o one point at
+    a time, on seeded random rotations (scipy's) and origins; and _within against the test per point."""
     from scipy.spatial.transform import Rotation
 
     rng = np.random.default_rng(3)
     rot = Rotation.random(7, random_state=4).as_matrix()
     origin, c = rng.normal(size=(7, 3)), rng.normal(size=(5, 3))
     expected = np.array([[r @ p + o for p in c] for r, o in zip(rot, origin)])
-    np.testing.assert_allclose(clearance._placed(c, rot, origin), expected, rtol=0, atol=1e-14)
+    placed = clearance._placed(c, rot, origin)  # (k, 3, P)
+    np.testing.assert_allclose(placed.transpose(0, 2, 1), expected, rtol=0, atol=1e-14)
+    bound = rng.uniform(0.5, 2.0, (3, 5))
+    inside = [[all(abs(x) <= b for x, b in zip(p, bound[:, j])) for j, p in enumerate(points)] for points in expected]
+    assert np.array_equal(clearance._within(placed, bound), inside) and 0 < np.sum(inside) < 35

@@ -181,9 +181,20 @@ def _cover(part: Part) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _placed(c: np.ndarray, rot: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """(k, P, 3) points c (P, 3) of a link placed by its rotations (k, 3, 3) and origins (k, 3) (m): R cᵀ as
-    k stacked (3, 3) @ (3, P) products, in less than half the time of summing R's columns by hand."""
-    return np.matmul(rot, c.T).transpose(0, 2, 1) + origin[:, None]
+    """(k, 3, P) points c (P, 3) of a link placed by its rotations (k, 3, 3) and origins (k, 3) (m),
+    component-major: R cᵀ + o as k stacked (3, 3) @ (3, P) products. (Point-major (k, P, 3) arrays make
+    every later per-point test a reduction over a length-3 axis, several times slower.)"""
+    out = np.matmul(rot, c.T)
+    out += origin[:, :, None]
+    return out
+
+
+def _within(local: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """(k, P) whether each point of ``local`` (k, 3, P) lies within ``bound`` (3, P) on every axis."""
+    out = np.abs(local[:, 0]) <= bound[0]
+    out &= np.abs(local[:, 1]) <= bound[1]
+    out &= np.abs(local[:, 2]) <= bound[2]
+    return out
 
 
 def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[np.ndarray, np.ndarray],
@@ -214,32 +225,40 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[n
     # The cover spheres' centres first: a sphere is within the box's reach only if its cover's centre is
     # within that reach plus the cover's spread (a large part beside a large box, the upper structure above
     # the ground, is then dismissed on its covers alone).
-    centres = _placed(part.centres[cover], pose[0][ks], pose[1][ks])  # (k, C, 3)
-    near = np.all(np.abs((centres - offset) @ rotation) <= reach + spread[None, :, None], axis=2)
+    # Placed in the obstacle's frame directly (the link's pose composed with the obstacle's inverse pose).
+    turn, shift = np.matmul(rotation.T, pose[0][ks]), (pose[1][ks] - offset) @ rotation  # (k, 3, 3), (k, 3)
+    near = _within(_placed(part.centres[cover], turn, shift), reach[:, None] + spread)  # (k, C)
     rows = near.any(axis=1)
-    ks, near = ks[rows], near[rows]
+    ks, near, turn, shift = ks[rows], near[rows], turn[rows], shift[rows]
     if not len(ks):
         return {}
-    world = _placed(part.centres, pose[0][ks], pose[1][ks])  # (k, P, 3): every sphere, where a cover is near
-    local = ((world - offset).reshape(-1, 3) @ rotation).reshape(world.shape)  # one product, not k small ones
-    close = near[:, nearest] & np.all(np.abs(local) <= reach + part.radii[None, :, None], axis=2)
+    # Only the spheres whose cover is near in some configuration can be close: the others are not placed.
+    covers_near = near.any(axis=0)  # (C,)
+    spheres = np.flatnonzero(covers_near[nearest])  # (P',) indices into the part's spheres
+    nearest, gap, radii = nearest[spheres], gap[spheres], part.radii[spheres]
+    local = _placed(part.centres[spheres], turn, shift)  # (k, 3, P') in the obstacle's frame
+    close = near[:, nearest] & _within(local, reach[:, None] + radii)
     if not close.any():
         return {}
     measured = np.full(close.shape, np.nan)
 
+    def world(ki: np.ndarray, pi: np.ndarray) -> np.ndarray:
+        return local[ki, :, pi] @ rotation.T + offset  # (M, 3) in base_link
+
     def measure(mask: np.ndarray) -> None:
         ki, pi = np.nonzero(mask)
         if len(ki):
-            measured[ki, pi] = -trimesh.proximity.signed_distance(obstacle.mesh, world[ki, pi]) - part.radii[pi]
+            measured[ki, pi] = -trimesh.proximity.signed_distance(obstacle.mesh, world(ki, pi)) - radii[pi]
 
     coarse = np.zeros_like(close)
     coarse_k = (ks % STRIDE == 0) | (ks == len(travel) - 1)
-    coarse[np.ix_(coarse_k, cover)] = True
+    own = np.searchsorted(spheres, cover[covers_near])  # the near covers' own spheres among those placed
+    coarse[np.ix_(coarse_k, own)] = True
     measure(close & coarse)
     # Lower bounds from the two coarse configurations around each one (a far configuration's are the band).
     last = len(travel) - 1
     known = np.full((len(travel), len(cover)), band)
-    known[ks] = np.where(np.isnan(measured[:, cover]), band, measured[:, cover])
+    known[np.ix_(ks, np.flatnonzero(covers_near))] = np.where(np.isnan(measured[:, own]), band, measured[:, own])
     segs = segments[ks]
     least = {int(g): band for g in np.unique(segs)}
     coarse_least = np.min(np.where(close & coarse, measured, np.inf), axis=1)
@@ -278,7 +297,7 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[n
         flat = int(np.argmin(values[rows]))
         i, p = rows[flat // values.shape[1]], flat % values.shape[1]
         if values[i, p] < band:
-            out[int(g)] = (float(values[i, p]), int(ks[i]), world[i, p], exact[int(g)])
+            out[int(g)] = (float(values[i, p]), int(ks[i]), world(np.array([i]), np.array([p]))[0], exact[int(g)])
     return out
 
 
