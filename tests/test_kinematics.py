@@ -111,7 +111,7 @@ def test_kept_link_frames_are_the_frames_of_those_angles_and_of_that_robot():
     moved = kinematics.link_frames_by_component(arm, nudged)
     assert moved[0] is not first[0]
     np.testing.assert_array_equal(moved[0], kinematics._frames(arm, nudged)[0])
-    big = rng.uniform(-1, 1, (20_000, 3))  # 5.9 MB of frames each: the budget holds 5
+    big = rng.uniform(-1, 1, (20_000, 3))  # 5.9 MB of frames each: the budget holds 2
     for shift in range(8):
         kinematics.link_frames_by_component(arm, big + shift)
     assert 0 < kinematics._MEMO._bytes <= kinematics.FRAMES_KEPT_BYTES

@@ -30,7 +30,7 @@ def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarr
     return rots.transpose(3, 0, 1, 2), origins.transpose(2, 0, 1)
 
 
-FRAMES_KEPT_BYTES = 32 * 2**20
+FRAMES_KEPT_BYTES = 16 * 2**20
 """Most bytes of link frames kept for joint-angle sets met again (:func:`link_frames_by_component`)."""
 
 
