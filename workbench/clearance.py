@@ -191,7 +191,7 @@ def _placed(c: np.ndarray, rot: np.ndarray, origin: np.ndarray) -> np.ndarray:
 
 def _within(local: np.ndarray, bound: np.ndarray) -> np.ndarray:
     """(k, P) whether each point of ``local`` (k, 3, P) lies within ``bound`` (3, P) on every axis."""
-    out = np.abs(local[:, 0]) <= bound[0]
+    out: np.ndarray = np.abs(local[:, 0]) <= bound[0]
     out &= np.abs(local[:, 1]) <= bound[1]
     out &= np.abs(local[:, 2]) <= bound[2]
     return out
@@ -228,12 +228,12 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[n
     # Placed in the obstacle's frame directly (the link's pose composed with the obstacle's inverse pose).
     turn, shift = np.matmul(rotation.T, pose[0][ks]), (pose[1][ks] - offset) @ rotation  # (k, 3, 3), (k, 3)
     near = _within(_placed(part.centres[cover], turn, shift), reach[:, None] + spread)  # (k, C)
-    rows = near.any(axis=1)
-    ks, near, turn, shift = ks[rows], near[rows], turn[rows], shift[rows]
+    hit = near.any(axis=1)
+    ks, near, turn, shift = ks[hit], near[hit], turn[hit], shift[hit]
     if not len(ks):
         return {}
     # Only the spheres whose cover is near in some configuration can be close: the others are not placed.
-    covers_near = near.any(axis=0)  # (C,)
+    covers_near = np.asarray(near.any(axis=0))  # (C,)
     spheres = np.flatnonzero(covers_near[nearest])  # (P',) indices into the part's spheres
     nearest, gap, radii = nearest[spheres], gap[spheres], part.radii[spheres]
     local = _placed(part.centres[spheres], turn, shift)  # (k, 3, P') in the obstacle's frame
