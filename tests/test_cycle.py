@@ -155,3 +155,30 @@ def test_clarabel_plans_the_full_grid_cycle_as_the_banded_back_end():
     assert clarabel.ok, clarabel.message
     banded = plan(truck_loading(grid=1000), robot())
     assert banded.ok and banded.cycle.cycle_time_s == pytest.approx(clarabel.cycle.cycle_time_s, rel=5e-3)
+
+
+def test_a_replan_starts_with_the_limits_its_warm_plan_was_tightened_to():
+    """A drag step of the loaded leg's middle waypoint: the dump leg's path is the same, its weights move
+    (the cycle's references). Its warm plan had its acceleration bound tightened by the time-domain check;
+    started with that, the replan verifies on its first solve, and started without it (the warm plan's
+    tightening dropped), it needs a second. Either way the plan respects the limits, and agrees."""
+    from dataclasses import replace
+
+    from workbench.planner.scp import Tightening
+
+    first = truck_loading(grid=200)
+    previous = plan(first, robot())
+    dump = previous.legs[1]
+    assert previous.ok and dump.tightening.acceleration is not None and (dump.tightening.acceleration > 1).any()
+    wps = list(first.waypoints)
+    wps[2] = (wps[2][0] + 0.005,) + tuple(wps[2][1:])
+    moved = first.updated(waypoints=tuple(wps))
+    carried = plan(moved, robot(), warm=previous)
+    untightened = replace(previous, legs=tuple(replace(leg, tightening=Tightening()) for leg in previous.legs))
+    dropped = plan(moved, robot(), warm=untightened)
+    assert carried.ok and dropped.ok, (carried.message, dropped.message)
+    assert carried.legs[1].solver.solves == 1 < dropped.legs[1].solver.solves
+    np.testing.assert_array_less(dump.tightening.acceleration - 1e-15, carried.legs[1].tightening.acceleration)
+    for out in (carried, dropped):
+        assert max(float(r.max()) for r in out.verification.ratios.values()) <= 1.001
+    assert carried.time_s == pytest.approx(dropped.time_s, rel=1e-3)

@@ -228,8 +228,12 @@ def test_a_plan_warm_started_from_a_nearby_plan_verifies_agrees_and_needs_fewer_
     assert_within_limits(warm)
     assert abs(warm.time_s / cold.time_s - 1) < 2e-3 and abs(warm.energy / cold.energy - 1) < 5e-3
     assert warm.solver.solves < cold.solver.solves
-    # The jerk rows it was tightened with are carried on, never loosened.
+    # The jerk rows and the limits it was tightened with are carried on, never loosened.
     assert warm.jerk_scale.shape == (201, 3) and (warm.jerk_scale <= previous.jerk_scale + 1e-15).all()
+    assert warm.tightening.speed >= previous.tightening.speed
+    for kind in ("acceleration", "effort", "pressure"):
+        before, after = getattr(previous.tightening, kind), getattr(warm.tightening, kind)
+        assert before is None or (after >= before * (1 - 1e-15)).all()
 
 
 def test_a_warm_start_that_does_not_fit_is_ignored():
@@ -324,3 +328,36 @@ def test_clarabel_plans_the_lift_at_the_papers_grid_as_the_banded_back_end(eta):
     assert clarabel.ok and clarabel.solver.backend == "clarabel", clarabel.message
     assert banded.ok and banded.time_s == pytest.approx(clarabel.time_s, rel=1e-3)
     assert banded.energy == pytest.approx(clarabel.energy, rel=1e-2)
+
+
+def test_tightenings_compose_as_dividing_the_bounds_once_per_check():
+    """Tightening.then / applied against dividing the problem's bounds by each check's excess in turn,
+    on seeded random excesses (the pump power and jerk rows excepted: the loop's scales carry them)."""
+    from dataclasses import replace
+
+    from workbench.path import joint_path
+    from workbench.planner.pipeline import build_problem
+    from workbench.planner.scp import TIGHTEN_MARGIN, Tightening
+
+    request = lift().updated(grid=50)
+    path = joint_path(robot(), np.array(request.waypoints))
+    limits = request.joint_limits(robot().limits, robot().joint_names)
+    problem, _ = build_problem(robot(), path, request, limits, eta=1.0, power_w=None)
+    rng = np.random.default_rng(41)
+    tightening, by_hand = Tightening(), problem
+    for _ in range(3):
+        ratios = {kind: rng.uniform(0.9, 1.05, 3) for kind in ("velocity", "acceleration", "effort")}
+        tightening = tightening.then(ratios)
+        # a limit exceeded anywhere is divided by its excess (by the margin where not exceeded)
+        over = {kind: np.maximum(r, 1.0) / TIGHTEN_MARGIN if (r > 1).any() else np.ones(3) for kind, r in ratios.items()}
+        speed = float(over["velocity"].max()) ** 2 if (ratios["velocity"] > 1).any() else 1.0
+        by_hand = replace(by_hand, velocity=replace(by_hand.velocity, b_max=by_hand.velocity.b_max / speed),
+                          acceleration=replace(by_hand.acceleration, bound=by_hand.acceleration.bound / over["acceleration"]),
+                          torque=replace(by_hand.torque, bound=by_hand.torque.bound / over["effort"]))
+    applied = tightening.applied(problem)
+    np.testing.assert_allclose(applied.velocity.b_max, by_hand.velocity.b_max, rtol=1e-14)
+    np.testing.assert_allclose(applied.acceleration.bound, by_hand.acceleration.bound, rtol=1e-14)
+    np.testing.assert_allclose(applied.torque.bound, by_hand.torque.bound, rtol=1e-14)
+    assert (applied.acceleration.bound < problem.acceleration.bound).all()
+    untouched = Tightening().applied(problem)
+    assert untouched.velocity is problem.velocity and untouched.acceleration is problem.acceleration

@@ -94,6 +94,7 @@ class PlanOutcome:
         jerk_scale: (N+1, n) factors ≤ 1 on the jerk rows' limits after the last pass
             (below 1 where the time-domain check made the loop tighten them).
         power_scale: the same for the available pump power.
+        tightening: what the time-domain check took off the other limits (:class:`scp.Tightening`).
         reference: T_ref and E_ref of the objective and how they were had.
         energies: every energy measure of the plan: ``effort``, ``torque`` (s), ``hydraulic_j`` (J).
         hydraulic: cylinder and pump state at every sample, without a hydraulic model None.
@@ -123,6 +124,7 @@ class PlanOutcome:
     segment: int | None = None
     jerk_scale: np.ndarray | None = None
     power_scale: float = 1.0
+    tightening: scp.Tightening = field(default_factory=lambda: scp.Tightening())
     reference: Reference | None = None
     energies: dict[str, float] = field(default_factory=dict)
     hydraulic: HydraulicState | None = None
@@ -253,13 +255,15 @@ def plan_difference(a: PlanOutcome, b: PlanOutcome) -> float:
     return max(abs(a.time_s / b.time_s - 1), abs(a.energy / b.energy - 1) if b.energy else abs(a.energy))
 
 
-def _warm_profile(warm: PlanOutcome | None, request: PlanRequest, dof: int) -> tuple[np.ndarray, np.ndarray, float] | None:
-    """(b (N+1,), jerk scale (N+1, n), power scale) of ``warm`` if it can start ``request``'s plan, else None."""
+def _warm_profile(warm: PlanOutcome | None, request: PlanRequest,
+                  dof: int) -> tuple[np.ndarray, np.ndarray, float, scp.Tightening] | None:
+    """(b (N+1,), jerk scale (N+1, n), power scale, tightening) of ``warm`` if it can start ``request``'s plan,
+    else None."""
     n = request.grid + 1
     if warm is None or not warm.ok or warm.b is None or warm.b.shape != (n,) or request.jerk_method == "one-pass":
         return None
     scale = warm.jerk_scale if warm.jerk_scale is not None and warm.jerk_scale.shape == (n, dof) else None
-    return warm.b, np.ones((n, dof)) if scale is None else scale, warm.power_scale
+    return warm.b, np.ones((n, dof)) if scale is None else scale, warm.power_scale, warm.tightening
 
 
 def _power_w(request: PlanRequest, robot: RobotModel) -> float | None:
@@ -380,7 +384,7 @@ def _plan_with(
         base, status=PlanStatus.OK, problem=state.problem, b=state.b, trajectory=traj, samples=samples,
         verification=ver, time_s=traj.duration, energy=energies[MEASURE_KEYS[request.energy]],
         solver=report(state, state.last_status), jerk_scale=state.jerk_scale if problem.jerk is not None else None,
-        power_scale=state.power_scale, energies=energies, hydraulic_model=circuit,
+        power_scale=state.power_scale, tightening=state.tightening, energies=energies, hydraulic_model=circuit,
         hydraulic=hydraulic,
     )
     inaccurate = state.last_status is SolveStatus.INACCURATE

@@ -54,6 +54,7 @@ class LoopState:
         b: (N+1,) the last solution (ṡ², 1/s²).
         jerk_scale: (N+1, n) factors ≤ 1 on the jerk rows' limits.
         power_scale: factor ≤ 1 on the available pump power.
+        tightening: what the checks took off the other limits (``problem`` is the start's with it applied).
         history: the cost after each pass.
         solves, iterations, passes: convex solves, their interior-point steps, linearised passes.
         last_status: the last solve's status.
@@ -63,6 +64,7 @@ class LoopState:
     b: np.ndarray | None = None
     jerk_scale: np.ndarray | None = None
     power_scale: float = 1.0
+    tightening: Tightening = field(default_factory=lambda: Tightening())
     history: list[float] = field(default_factory=list)
     solves: int = 0
     iterations: int = 0
@@ -116,7 +118,7 @@ def _settled(state: LoopState, jerk: JerkModel | None, power: PowerModel | None)
 
 
 def run(problem: PlanningProblem, solve: Backend, check, one_pass: bool = False,
-        warm: tuple[np.ndarray, np.ndarray, float] | None = None) -> Pass:
+        warm: tuple[np.ndarray, np.ndarray, float, Tightening] | None = None) -> Pass:
     """Solve ``problem`` to a verified plan (or the last try after :data:`MAX_SOLVES` solves).
 
     Args:
@@ -124,15 +126,16 @@ def run(problem: PlanningProblem, solve: Backend, check, one_pass: bool = False,
         solve: the back end.
         check: ``check(b) -> (trajectory, t, verification)``, the time-domain check of a solution.
         one_pass: the paper's one pass (no gradient, no tightening, no loop).
-        warm: (b (N+1,), jerk scale (N+1, n), power scale) of a nearby good plan: the first
-            linearisation point and the tightening found there.
+        warm: (b (N+1,), jerk scale (N+1, n), power scale, tightening of the other limits) of a
+            nearby good plan: the first linearisation point and the tightening found there.
 
     Raises :class:`SolveFailed` when a solve finds no solution.
     """
     state = LoopState(problem, jerk_scale=np.ones((problem.n_segments + 1, problem.acceleration.a_coef.shape[1])))
     nonconvex = problem.jerk is not None or problem.power is not None
     if warm is not None and nonconvex and not one_pass:
-        state.b, state.jerk_scale, state.power_scale = warm
+        state.b, state.jerk_scale, state.power_scale, state.tightening = warm
+        state.problem = state.tightening.applied(problem)
     else:  # without the non-convex rows: the plan itself, or the first linearisation point
         free = replace(problem, jerk=None, power=None)
         state.b = _solve(state, solve, free, warm=None if warm is None else warm[0])
@@ -153,31 +156,55 @@ def run(problem: PlanningProblem, solve: Backend, check, one_pass: bool = False,
                 state.jerk_scale = tightened_jerk_scale(state.jerk_scale, traj, t, ver.jerk_ratio)
             if state.problem.power is not None and "pump_power" in ver.ratios:
                 state.power_scale /= max(float(ver.ratios["pump_power"][0]), 1.0) / TIGHTEN_MARGIN
-            state.problem = tightened(state.problem, ver.ratios)
+            state.tightening = state.tightening.then(ver.ratios)
+            state.problem = state.tightening.applied(problem)
             if not nonconvex:
                 state.b = _solve(state, solve, state.problem)
 
 
-def tightened(problem: PlanningProblem, ratios: dict[str, np.ndarray]) -> PlanningProblem:
-    """The problem with velocity (and pump flow), acceleration, torque and pressure bounds divided
-    by the verified excess (ratios > 1; the pump's power is tightened through the loop's scale)."""
-    changes: dict[str, Any] = {}  # PlanningProblem fields of several types
-    over = {k: np.maximum(r, 1.0) / TIGHTEN_MARGIN for k, r in ratios.items()}
-    worst_speed = max(float(over["velocity"].max()) ** 2 if np.any(ratios["velocity"] > 1) else 1.0,
-                      float(over["pump_flow"][0]) ** 2 if np.any(ratios.get("pump_flow", 0.0) > 1) else 1.0)
-    if worst_speed > 1.0:
-        # b_max is min_i (v_i/q_i')² (and (Q/V)²): shrink it by the worst excess (conservative).
-        changes["velocity"] = replace(problem.velocity, b_max=problem.velocity.b_max / worst_speed)
-    if np.any(ratios["acceleration"] > 1):
-        acc = replace(problem.acceleration, bound=problem.acceleration.bound / over["acceleration"])
-        changes["acceleration"] = acc
-        if problem.jerk is not None:
-            changes["jerk"] = replace(problem.jerk, acceleration=acc)
-    if problem.torque is not None and np.any(ratios["effort"] > 1):
-        changes["torque"] = replace(problem.torque, bound=problem.torque.bound / over["effort"])
-    if problem.pressure is not None and np.any(ratios.get("pressure", 0.0) > 1):
-        changes["pressure"] = replace(problem.pressure, bound=problem.pressure.bound / over["pressure"])
-    return replace(problem, **changes)
+@dataclass(frozen=True)
+class Tightening:
+    """What the time-domain check has taken off a problem's limits: divisors (≥ 1) of the speed bound
+    b_max (velocity and pump flow: one factor, b_max is min_i (v_i/q_i')² and (Q/V)²), and of the
+    acceleration (n,), torque (n,) and pressure (m,) bounds (None: untouched). The pump's power is
+    tightened through the loop's ``power_scale``, the jerk rows through its ``jerk_scale``. Carried
+    from a nearby plan with them (``warm``): a replan along a path tightened before starts tightened."""
+
+    speed: float = 1.0
+    acceleration: np.ndarray | None = None
+    effort: np.ndarray | None = None
+    pressure: np.ndarray | None = None
+
+    def then(self, ratios: dict[str, np.ndarray]) -> Tightening:
+        """This and the tightening by the verified excess ``ratios`` (> 1 where a limit was exceeded)."""
+        over = {k: np.maximum(r, 1.0) / TIGHTEN_MARGIN for k, r in ratios.items()}
+        speed = max(float(over["velocity"].max()) ** 2 if np.any(ratios["velocity"] > 1) else 1.0,
+                    float(over["pump_flow"][0]) ** 2 if np.any(ratios.get("pump_flow", 0.0) > 1) else 1.0)
+
+        def more(mine: np.ndarray | None, kind: str) -> np.ndarray | None:
+            if not np.any(ratios.get(kind, 0.0) > 1):
+                return mine
+            return over[kind] if mine is None else mine * over[kind]
+
+        return Tightening(self.speed * speed, more(self.acceleration, "acceleration"), more(self.effort, "effort"),
+                          more(self.pressure, "pressure"))
+
+    def applied(self, problem: PlanningProblem) -> PlanningProblem:
+        """``problem`` with its limits divided by these divisors (a part whose shape does not fit is left out)."""
+        changes: dict[str, Any] = {}  # PlanningProblem fields of several types
+        if self.speed > 1.0:  # shrinking b_max by the worst excess is conservative
+            changes["velocity"] = replace(problem.velocity, b_max=problem.velocity.b_max / self.speed)
+        if self.acceleration is not None and self.acceleration.shape == problem.acceleration.bound.shape:
+            acc = replace(problem.acceleration, bound=problem.acceleration.bound / self.acceleration)
+            changes["acceleration"] = acc
+            if problem.jerk is not None:
+                changes["jerk"] = replace(problem.jerk, acceleration=acc)
+        if problem.torque is not None and self.effort is not None and self.effort.shape == problem.torque.bound.shape:
+            changes["torque"] = replace(problem.torque, bound=problem.torque.bound / self.effort)
+        if (problem.pressure is not None and self.pressure is not None
+                and self.pressure.shape == problem.pressure.bound.shape):
+            changes["pressure"] = replace(problem.pressure, bound=problem.pressure.bound / self.pressure)
+        return replace(problem, **changes)
 
 
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
