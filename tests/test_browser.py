@@ -307,15 +307,18 @@ def test_the_cylinders_are_drawn_and_move_with_playback(app, page):
 
 @pytest.fixture(scope="module")
 def other(app, page):
-    """A second tab of the same workbench, its 3D view hidden once it has connected: these tests read its
-    controls and readout, and SwiftShader drawing a second scene would take a core from the first tab and the
-    server. (Hidden from the start, the page never connects.)"""
+    """A second tab of the same workbench, its 3D view hidden once it has connected, and the first tab's
+    too: these last tests read both tabs' controls and readout, and SwiftShader drawing a scene takes a
+    core from the other tab and the server (on a loaded machine the first tab's main thread was seen busy
+    for over 5 s at a time, and a slider's focus in it timed out). (Hidden from the start, a page never
+    connects.)"""
     server, _ = app
     tab = page.context.new_page()
     tab.goto(page.url)
     wait_for(lambda: len(server.get_clients()) >= 2, what="the second tab")
     tab.get_by_text(DURATION).first.wait_for(timeout=WAIT_S * 1000)
     tab.evaluate(HIDE_3D_JS)
+    page.evaluate(HIDE_3D_JS)
     yield tab
     tab.close()
 
