@@ -124,7 +124,7 @@ class PlanOutcome:
     segment: int | None = None
     jerk_scale: np.ndarray | None = None
     power_scale: float = 1.0
-    tightening: scp.Tightening = field(default_factory=lambda: scp.Tightening())
+    tightening: scp.Tightening = field(default_factory=scp.Tightening)
     reference: Reference | None = None
     energies: dict[str, float] = field(default_factory=dict)
     hydraulic: HydraulicState | None = None

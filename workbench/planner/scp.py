@@ -64,7 +64,7 @@ class LoopState:
     b: np.ndarray | None = None
     jerk_scale: np.ndarray | None = None
     power_scale: float = 1.0
-    tightening: Tightening = field(default_factory=lambda: Tightening())
+    tightening: Tightening = field(default_factory=lambda: Tightening())  # (the class is defined below)
     history: list[float] = field(default_factory=list)
     solves: int = 0
     iterations: int = 0
