@@ -253,7 +253,10 @@ def test_a_tab_spared_on_a_loaded_machine_is_sent_the_planned_value_once_the_pag
     kg = wb.panels.payload._impl.uuid
     other.send(wb.panels.payload, 300.0)
     assert wait_until(lambda: late.counts.get(kg, 0) == 3, 10)  # the echo, the write-back, the sweep
-    time.sleep(2 * CROSSING_S + 0.2)  # the gap under test: longer than the rule's bound on a message's way
+    # The gap under test, longer than the rule's bound on a message's way, with nothing more sent to it meanwhile.
+    gap = 2 * CROSSING_S + 0.2
+    assert wait_until(lambda: time.monotonic() - late.arrivals[kg][-1] > gap, gap + 10)
+    assert late.counts[kg] == 3
     pressed = time.monotonic()
     late.send(wb.panels.payload, 0.0)
     assert wait_until(lambda: late.counts.get(kg, 0) == 4, 10)  # without the sweep, nothing more comes
