@@ -242,8 +242,8 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[n
         return {}
     measured = np.full(close.shape, np.nan)
 
-    def world(ki: np.ndarray, pi: np.ndarray) -> np.ndarray:
-        return local[ki, :, pi] @ rotation.T + offset  # (M, 3) in base_link
+    def world(ki: np.ndarray | int, pi: np.ndarray | int) -> np.ndarray:
+        return local[ki, :, pi] @ rotation.T + offset  # (M, 3) (or (3,) for one pair) in base_link
 
     def measure(mask: np.ndarray) -> None:
         ki, pi = np.nonzero(mask)
@@ -297,7 +297,7 @@ def _part_against(part: Part, obstacle: Obstacle, hub: np.ndarray, pose: tuple[n
         flat = int(np.argmin(values[rows]))
         i, p = rows[flat // values.shape[1]], flat % values.shape[1]
         if values[i, p] < band:
-            out[int(g)] = (float(values[i, p]), int(ks[i]), world(np.array([i]), np.array([p]))[0], exact[int(g)])
+            out[int(g)] = (float(values[i, p]), int(ks[i]), world(i, p), exact[int(g)])
     return out
 
 

@@ -58,7 +58,7 @@ class _FrameMemo:
         frames = _frames(robot, q)
         for a in frames:
             a.flags.writeable = False
-        size = q.nbytes + sum(a.nbytes for a in frames)
+        size = _nbytes(q, frames)
         if size > FRAMES_KEPT_BYTES:
             return frames
         with self._lock:
@@ -71,7 +71,12 @@ class _FrameMemo:
 
     def _drop(self, entry: tuple[RobotModel, np.ndarray, tuple[np.ndarray, np.ndarray]] | None) -> None:
         if entry is not None:
-            self._bytes -= entry[1].nbytes + sum(a.nbytes for a in entry[2])
+            self._bytes -= _nbytes(entry[1], entry[2])
+
+
+def _nbytes(q: np.ndarray, frames: tuple[np.ndarray, np.ndarray]) -> int:
+    """Bytes an entry of the memory holds: its q and its frames."""
+    return q.nbytes + sum(a.nbytes for a in frames)
 
 
 _MEMO = _FrameMemo()

@@ -46,9 +46,8 @@ class Debounce:
 
     def close(self) -> None:
         with self._lock:
-            if self._timer is not None:
-                self._timer.cancel()
-            self._closed = True
+            self._closed = True  # no poke starts a countdown from here on
+        self.cancel()
 
     def _run(self) -> None:
         try:

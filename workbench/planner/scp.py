@@ -45,6 +45,51 @@ class SolveFailed(Exception):
         self.result = result
 
 
+@dataclass(frozen=True)
+class Tightening:
+    """What the time-domain check has taken off a problem's limits: divisors (≥ 1) of the speed bound
+    b_max (velocity and pump flow: one factor, b_max is min_i (v_i/q_i')² and (Q/V)²), and of the
+    acceleration (n,), torque (n,) and pressure (m,) bounds (None: untouched). The pump's power is
+    tightened through the loop's ``power_scale``, the jerk rows through its ``jerk_scale``. Carried
+    from a nearby plan with them (``warm``): a replan along a path tightened before starts tightened."""
+
+    speed: float = 1.0
+    acceleration: np.ndarray | None = None
+    effort: np.ndarray | None = None
+    pressure: np.ndarray | None = None
+
+    def then(self, ratios: dict[str, np.ndarray]) -> Tightening:
+        """This and the tightening by the verified excess ``ratios`` (> 1 where a limit was exceeded)."""
+        over = {k: np.maximum(r, 1.0) / TIGHTEN_MARGIN for k, r in ratios.items()}
+        speed = max(float(over["velocity"].max()) ** 2 if np.any(ratios["velocity"] > 1) else 1.0,
+                    float(over["pump_flow"][0]) ** 2 if np.any(ratios.get("pump_flow", 0.0) > 1) else 1.0)
+
+        def more(mine: np.ndarray | None, kind: str) -> np.ndarray | None:
+            if not np.any(ratios.get(kind, 0.0) > 1):
+                return mine
+            return over[kind] if mine is None else mine * over[kind]
+
+        return Tightening(self.speed * speed, more(self.acceleration, "acceleration"), more(self.effort, "effort"),
+                          more(self.pressure, "pressure"))
+
+    def applied(self, problem: PlanningProblem) -> PlanningProblem:
+        """``problem`` with its limits divided by these divisors (a part whose shape does not fit is left out)."""
+        changes: dict[str, Any] = {}  # PlanningProblem fields of several types
+        if self.speed > 1.0:  # shrinking b_max by the worst excess is conservative
+            changes["velocity"] = replace(problem.velocity, b_max=problem.velocity.b_max / self.speed)
+        if self.acceleration is not None and self.acceleration.shape == problem.acceleration.bound.shape:
+            acc = replace(problem.acceleration, bound=problem.acceleration.bound / self.acceleration)
+            changes["acceleration"] = acc
+            if problem.jerk is not None:
+                changes["jerk"] = replace(problem.jerk, acceleration=acc)
+        if problem.torque is not None and self.effort is not None and self.effort.shape == problem.torque.bound.shape:
+            changes["torque"] = replace(problem.torque, bound=problem.torque.bound / self.effort)
+        if (problem.pressure is not None and self.pressure is not None
+                and self.pressure.shape == problem.pressure.bound.shape):
+            changes["pressure"] = replace(problem.pressure, bound=problem.pressure.bound / self.pressure)
+        return replace(problem, **changes)
+
+
 @dataclass
 class LoopState:
     """What the loop carries from pass to pass.
@@ -64,7 +109,7 @@ class LoopState:
     b: np.ndarray | None = None
     jerk_scale: np.ndarray | None = None
     power_scale: float = 1.0
-    tightening: Tightening = field(default_factory=lambda: Tightening())  # (the class is defined below)
+    tightening: Tightening = field(default_factory=Tightening)
     history: list[float] = field(default_factory=list)
     solves: int = 0
     iterations: int = 0
@@ -160,51 +205,6 @@ def run(problem: PlanningProblem, solve: Backend, check, one_pass: bool = False,
             state.problem = state.tightening.applied(problem)
             if not nonconvex:
                 state.b = _solve(state, solve, state.problem)
-
-
-@dataclass(frozen=True)
-class Tightening:
-    """What the time-domain check has taken off a problem's limits: divisors (≥ 1) of the speed bound
-    b_max (velocity and pump flow: one factor, b_max is min_i (v_i/q_i')² and (Q/V)²), and of the
-    acceleration (n,), torque (n,) and pressure (m,) bounds (None: untouched). The pump's power is
-    tightened through the loop's ``power_scale``, the jerk rows through its ``jerk_scale``. Carried
-    from a nearby plan with them (``warm``): a replan along a path tightened before starts tightened."""
-
-    speed: float = 1.0
-    acceleration: np.ndarray | None = None
-    effort: np.ndarray | None = None
-    pressure: np.ndarray | None = None
-
-    def then(self, ratios: dict[str, np.ndarray]) -> Tightening:
-        """This and the tightening by the verified excess ``ratios`` (> 1 where a limit was exceeded)."""
-        over = {k: np.maximum(r, 1.0) / TIGHTEN_MARGIN for k, r in ratios.items()}
-        speed = max(float(over["velocity"].max()) ** 2 if np.any(ratios["velocity"] > 1) else 1.0,
-                    float(over["pump_flow"][0]) ** 2 if np.any(ratios.get("pump_flow", 0.0) > 1) else 1.0)
-
-        def more(mine: np.ndarray | None, kind: str) -> np.ndarray | None:
-            if not np.any(ratios.get(kind, 0.0) > 1):
-                return mine
-            return over[kind] if mine is None else mine * over[kind]
-
-        return Tightening(self.speed * speed, more(self.acceleration, "acceleration"), more(self.effort, "effort"),
-                          more(self.pressure, "pressure"))
-
-    def applied(self, problem: PlanningProblem) -> PlanningProblem:
-        """``problem`` with its limits divided by these divisors (a part whose shape does not fit is left out)."""
-        changes: dict[str, Any] = {}  # PlanningProblem fields of several types
-        if self.speed > 1.0:  # shrinking b_max by the worst excess is conservative
-            changes["velocity"] = replace(problem.velocity, b_max=problem.velocity.b_max / self.speed)
-        if self.acceleration is not None and self.acceleration.shape == problem.acceleration.bound.shape:
-            acc = replace(problem.acceleration, bound=problem.acceleration.bound / self.acceleration)
-            changes["acceleration"] = acc
-            if problem.jerk is not None:
-                changes["jerk"] = replace(problem.jerk, acceleration=acc)
-        if problem.torque is not None and self.effort is not None and self.effort.shape == problem.torque.bound.shape:
-            changes["torque"] = replace(problem.torque, bound=problem.torque.bound / self.effort)
-        if (problem.pressure is not None and self.pressure is not None
-                and self.pressure.shape == problem.pressure.bound.shape):
-            changes["pressure"] = replace(problem.pressure, bound=problem.pressure.bound / self.pressure)
-        return replace(problem, **changes)
 
 
 def tightened_jerk_scale(scale: np.ndarray, traj: TimedTrajectory, t: np.ndarray, ratio: np.ndarray) -> np.ndarray:
