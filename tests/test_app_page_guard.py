@@ -176,13 +176,15 @@ def test_two_tabs_moving_one_slider_at_once_end_showing_the_planned_value(make_w
         assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.payload_kg == wb.state.request.payload_kg
 
 
-def write_back(backs: WriteBacks, planned: dict[str, float]) -> dict[str, int | None]:
-    """One write-back of ``planned`` (widget → value), as :func:`show` makes it: the tab spared per widget."""
+def write_back(backs: WriteBacks, planned: dict[str, float], on_bound: bool = False) -> dict[str, int | None]:
+    """One write-back of ``planned`` (widget → value), as :func:`show` makes it: the tab spared per widget.
+    ``on_bound``: whether it spares a tab on the crossing bound alone (the tab was sent the widget by
+    others less than 4 × CROSSING_S before), which ``end`` must report."""
     backs.begin()
     spared = {uuid: backs.spare(uuid, value) for uuid, value in planned.items()}
     for uuid, tab in spared.items():
         backs.sent(uuid, tab)
-    assert backs.end() == any(tab is not None for tab in spared.values())  # it tells whether it spared a tab
+    assert backs.end() == on_bound
     return spared
 
 
@@ -201,7 +203,7 @@ def test_a_write_back_spares_only_a_lone_sender_that_shows_its_own_planned_value
     assert write_back(backs, {"kg": 60.0}) == {"kg": None}
     now[0] += gap
     backs.accepted("kg", 1, 65.0)  # long after: what it was sent had arrived before it moved the slider
-    assert write_back(backs, {"kg": 65.0}) == {"kg": 1}
+    assert write_back(backs, {"kg": 65.0}, on_bound=True) == {"kg": 1}  # ... if no message took longer
     backs.accepted("eta", 1, 0.6)
     backs.accepted("eta", 2, 0.5)  # two tabs: their values may have crossed
     assert write_back(backs, {"eta": 0.5}) == {"eta": None}
@@ -211,7 +213,7 @@ def test_a_write_back_spares_only_a_lone_sender_that_shows_its_own_planned_value
     now[0] += gap
     backs.accepted("eta", 3, 0.3)
     backs.sent("eta")  # a value set from Python (or a refused one written back) after it arrived
-    assert write_back(backs, {"eta": 0.3}) == {"eta": 3}  # sent after its update: that one carried the state
+    assert write_back(backs, {"eta": 0.3}, on_bound=True) == {"eta": 3}  # sent after its update: that one carried the state
     now[0] += gap
     backs.accepted("eta", 3, 0.2)
     assert write_back(backs, {"eta": 0.25}) == {"eta": None}  # planned is not what it sent
@@ -219,25 +221,24 @@ def test_a_write_back_spares_only_a_lone_sender_that_shows_its_own_planned_value
     assert backs.spare("eta", 0.25) is None  # outside a write-back
 
 
-def test_the_write_back_after_one_tabs_updates_reaches_the_others_and_that_tab_once_the_pages_are_quiet(
+def test_the_write_back_after_one_tabs_updates_leaves_that_tab_alone_and_reaches_the_others(
         make_workbench, lift_request, tabs):
-    """A tab that alone moves a slider is not sent the planned value after the burst: on a loaded machine its
-    next key press can be on the way, and the value arriving after it would undo it (a lost key press). The
-    other tab is sent it (viser's echo, then the write-back). Only once the pages have been quiet for QUIET_S is
-    every tab sent it, the typist too (the sweep). When the other tab moves the slider next, just after it was
-    sent the value, it is sent the planned value after its own."""
+    """A tab that alone moves a slider is not sent the planned value after the burst, nor later (no sweep: nobody
+    else had sent it the widget): on a loaded machine its next key press can be on the way, and the value
+    arriving after it would undo it (a lost key press). The other tab is sent it (viser's echo, then the
+    write-back). When that other tab moves the slider next, just after it was sent the first tab's value, it
+    is sent the planned value after its own."""
     wb = make_workbench(fast(lift_request, jerk=False))
     typist, other = tabs(2)
     eta = wb.panels.eta._impl.uuid
-    pressed = time.monotonic()
     typist.send(wb.panels.eta, 0.9)
-    assert wait_until(lambda: other.counts.get(eta, 0) == 3, 10)  # the echo, the write-back, the sweep
-    assert wait_until(lambda: typist.counts.get(eta, 0) == 1, 10)  # the sweep
-    assert typist.arrivals[eta][0] - pressed >= SETTLE_S + QUIET_S  # not before the pages were quiet
-    assert wb.wait_idle(TIMEOUT) and wb.state.request.eta == typist.values[eta] == other.values[eta] == 0.9
+    assert wait_until(lambda: other.counts.get(eta, 0) == 2, 10)  # the echo, then the write-back
+    assert wait_until(lambda: not wb.settle.pending, 10) and not wb.sweep.pending  # the write-back is over
+    assert wb.wait_idle(TIMEOUT) and wb.state.request.eta == 0.9 and other.values[eta] == 0.9
+    assert typist.counts.get(eta, 0) == 0  # never sent its own value back
     other.send(wb.panels.eta, 0.5)
-    assert wait_until(lambda: other.counts.get(eta, 0) == 4, 10)  # the write-back went to it this time
-    assert wait_until(lambda: typist.counts.get(eta, 0) == 3, 10)  # as the echo and the write-back to the first
+    assert wait_until(lambda: other.counts.get(eta, 0) == 3, 10)  # the write-back went to it this time
+    assert wait_until(lambda: typist.counts.get(eta, 0) == 2, 10)  # as the echo and the write-back to the first
     assert typist.values[eta] == other.values[eta] == wb.state.request.eta == 0.5
     assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.eta == 0.5
 
@@ -252,15 +253,15 @@ def test_a_tab_spared_on_a_loaded_machine_is_sent_the_planned_value_once_the_pag
     late, other = tabs(2)
     kg = wb.panels.payload._impl.uuid
     other.send(wb.panels.payload, 300.0)
-    assert wait_until(lambda: late.counts.get(kg, 0) == 3, 10)  # the echo, the write-back, the sweep
+    assert wait_until(lambda: late.counts.get(kg, 0) == 2, 10)  # the echo, the write-back
     # The gap under test, longer than the rule's bound on a message's way, with nothing more sent to it meanwhile.
     gap = 2 * CROSSING_S + 0.2
     assert wait_until(lambda: time.monotonic() - late.arrivals[kg][-1] > gap, gap + 10)
-    assert late.counts[kg] == 3
+    assert late.counts[kg] == 2
     pressed = time.monotonic()
     late.send(wb.panels.payload, 0.0)
-    assert wait_until(lambda: late.counts.get(kg, 0) == 4, 10)  # without the sweep, nothing more comes
-    assert late.arrivals[kg][3] - pressed >= SETTLE_S + QUIET_S  # spared by the write-back, not by the sweep
+    assert wait_until(lambda: late.counts.get(kg, 0) == 3, 10)  # without the sweep, nothing more comes
+    assert late.arrivals[kg][2] - pressed >= SETTLE_S + QUIET_S  # spared by the write-back, not by the sweep
     assert late.values[kg] == other.values[kg] == wb.state.request.payload_kg == 0.0
     assert wb.wait_idle(TIMEOUT) and wb.view.outcome.request.payload_kg == 0.0
 

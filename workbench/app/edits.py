@@ -261,15 +261,15 @@ class Edits:
 
     def _write_back(self) -> None:
         """After a burst of updates from the pages: every tab to the planned values (but the tabs that
-        :class:`~workbench.app.page_guard.WriteBacks` spares); if it spared one, the ``sweep`` sends them
-        to every tab once the pages are quiet."""
+        :class:`~workbench.app.page_guard.WriteBacks` spares); if it spared one on the crossing bound alone,
+        the ``sweep`` sends them to every tab once the pages are quiet."""
         with self.state.lock:
             self.write_backs.begin()
             try:
                 self._sync(force=True)
             finally:
-                spared = self.write_backs.end()
-        if spared:
+                on_bound = self.write_backs.end()
+        if on_bound:
             self.sweep.poke()
         else:
             self.sweep.cancel()  # every tab has just been sent the planned values

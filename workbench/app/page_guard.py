@@ -18,8 +18,10 @@ That write-back leaves out one tab per widget when it is sure the tab already sh
 value (:class:`WriteBacks`): it may still be sending newer values (keys pressed one after another
 on a loaded machine arrive more than the settle time apart), and the planned value arriving after
 them would undo them. That rule trusts a bound on how long a message is on its way (:data:`CROSSING_S`),
-which a loaded machine can exceed; so a write-back that spared a tab is followed, once the pages have
-been quiet for :data:`QUIET_S`, by one that spares none (the workbench's ``sweep``).
+which a loaded machine can exceed; so a write-back that spared a tab on that bound alone (the tab had
+been sent the widget shortly before) is followed, once the pages have been quiet for :data:`QUIET_S`,
+by one that spares none (the workbench's ``sweep``). A lone typist is not swept: a page stalled
+between its key presses would have a press undone by it.
 """
 
 from __future__ import annotations
@@ -39,8 +41,8 @@ CROSSING_S = 1.0
 """Longest a message is taken to be on its way between the server and a tab (s), queues included."""
 
 QUIET_S = 2 * CROSSING_S
-"""After a write-back that spared a tab, this long without updates from pages (s): every tab is sent the
-planned values. By then a key press the spared tab had on its way has arrived (and started a new round)."""
+"""After a write-back that spared a tab on the crossing bound, this long without updates from pages (s):
+every tab is sent the planned values. By then a key press the spared tab had on its way has arrived (and started a new round)."""
 
 
 class WriteBacks:
@@ -63,7 +65,7 @@ class WriteBacks:
         self._senders: dict[str, dict[int, tuple[Any, float]]] = {}  # uuid → {tab: (last value, arrived)}
         self._sends: dict[str, list[tuple[float, int | None]]] = {}  # uuid → recent (when, the tab left out)
         self._round: dict[str, dict[int, tuple[Any, float]]] | None = None  # the senders of the write-back under way
-        self._spared = False  # the write-back under way left a tab out
+        self._on_bound = False  # the write-back under way spared a tab on the crossing bound alone
 
     def accepted(self, uuid: str, client_id: int, value: Any) -> None:
         """Tab ``client_id`` set widget ``uuid`` to ``value`` (and viser sent it to every other tab)."""
@@ -80,7 +82,7 @@ class WriteBacks:
     def begin(self) -> None:
         with self._lock:
             self._round, self._senders = self._senders, {}
-            self._spared = False
+            self._on_bound = False
 
     def spare(self, uuid: str, value: Any) -> int | None:
         """The tab a write-back of ``value`` to widget ``uuid`` may leave out, or None (also outside a write-back)."""
@@ -92,14 +94,16 @@ class WriteBacks:
             before = [when for when, left_out in self._sends.get(uuid, ()) if left_out != tab and when < arrived]
             if last != value or (before and arrived - max(before) <= 2 * CROSSING_S):
                 return None
-            self._spared = True
+            self._on_bound |= bool(before)
             return tab
 
     def end(self) -> bool:
-        """The write-back is over; True if it left a tab out of any widget."""
+        """The write-back is over; True if it spared a tab on the crossing bound alone: the tab had been
+        sent the widget (another tab's value, a write-back) less than 4 × CROSSING_S before its update.
+        (A lone typist that nobody else sends to is spared without it.)"""
         with self._lock:
             self._round = None
-            return self._spared
+            return self._on_bound
 
     def _record(self, uuid: str, now: float, left_out: int | None) -> None:
         recent = [send for send in self._sends.get(uuid, ()) if now - send[0] <= 4 * CROSSING_S]

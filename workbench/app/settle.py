@@ -2,7 +2,7 @@
 
 The workbench writes the planned request back into every tab's widgets after the
 updates from pages stop, and again once they have been quiet for longer if that write-back
-left a tab out (see :mod:`workbench.app.page_guard`).
+spared a tab on the crossing bound alone (see :mod:`workbench.app.page_guard`).
 """
 
 from __future__ import annotations
