@@ -14,6 +14,7 @@ from test_dynamics import awkward_robot
 from workbench.dynamics import ArmDynamics, path_dynamics
 from workbench.kinematics import bucket_point, inverse_kinematics, link_frames
 from workbench.robot import MACHINE_JOINT_NAMES, load_machine
+from workbench import spatial_dynamics
 from workbench.spatial_dynamics import SpatialDynamics
 
 MACHINE = load_machine()
@@ -166,6 +167,52 @@ def test_mass_matrix_identities_and_no_gravity_about_the_swing_axis():
     pd = path_dynamics(dyn, np.zeros(len(q)), q, dq, ddq)
     ref = dyn.inverse_dynamics(q, dq * sd[:, None], dq * sdd[:, None] + ddq * sd[:, None] ** 2)
     np.testing.assert_allclose(pd.m * sdd[:, None] + pd.c * sd[:, None] ** 2 + pd.g, ref, atol=1e-8)
+
+
+requires_compiled = pytest.mark.skipif(
+    spatial_dynamics.EXTENSION is None,
+    reason="the compiled recursion workbench._rnea is not built (pip install -e . needs a C compiler)",
+)
+
+
+@requires_compiled
+@pytest.mark.parametrize("chain", ["machine", "awkward machine", "planar arm"])
+def test_the_compiled_recursion_is_the_numpy_one(chain):
+    """_rnea.c and the numpy rows give the same torques to 1e-12 relative on seeded states (every
+    joint moving, with and without gravity and payload), for 1 sample, a count that is not a
+    whole number of the C code's tiles, and a plan's thousand."""
+    model = {"machine": MACHINE, "awkward machine": awkward_machine(), "planar arm": awkward_robot()}[chain]
+    n = len(model.links)
+    rng = np.random.default_rng(43)
+    for count in (1, 17, 1000):
+        q, qd, qdd = rng.uniform(-3, 3, (count, n)), rng.uniform(-2, 2, (count, n)), rng.uniform(-5, 5, (count, n))
+        for payload, with_gravity in ((0.0, True), (RATED, True), (RATED, False)):
+            dyn = SpatialDynamics(model, payload, with_gravity)
+            rot, org = spatial_dynamics.link_frames_by_component(model, q)
+            args = (dyn._inertials, rot, org, np.ascontiguousarray(qd.T), np.ascontiguousarray(qdd.T))
+            compiled, reference = spatial_dynamics._compiled(*args), spatial_dynamics._recursion(*args)
+            assert compiled.shape == reference.shape == (n, count)
+            scale = np.abs(reference).max()
+            assert np.abs(compiled - reference).max() <= 1e-12 * scale, (chain, count, payload)
+
+
+@requires_compiled
+def test_the_compiled_recursion_checks_its_arrays():
+    """Lengths that do not fit the chain, and chains longer than the C code holds, are refused by name."""
+    dyn = SpatialDynamics(MACHINE)
+    p, q = dyn._inertials, np.zeros((5, 4))
+    rot, org = spatial_dynamics.link_frames_by_component(MACHINE, q)
+    zero = np.zeros((4, 5))
+    with pytest.raises(ValueError, match="org"):
+        spatial_dynamics.EXTENSION.inverse_dynamics(rot, org[:, :, :4].copy(), zero, zero, p.axis, p.com, p.mass,
+                                                    p.inertia, p.gravity, np.empty((4, 5)))
+    with pytest.raises(ValueError, match="tau"):
+        spatial_dynamics.EXTENSION.inverse_dynamics(rot, org, zero, zero, p.axis, p.com, p.mass, p.inertia,
+                                                    p.gravity, np.empty((4, 4)))
+    many = np.zeros(9)
+    with pytest.raises(ValueError, match="1 to 8 links"):
+        spatial_dynamics.EXTENSION.inverse_dynamics(rot, org, zero, zero, p.axis, p.com, many, p.inertia,
+                                                    p.gravity, np.empty((4, 5)))
 
 
 def test_joint_arrays_of_the_wrong_width_are_refused():

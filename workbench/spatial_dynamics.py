@@ -23,11 +23,16 @@ joint origin ``oᵢ`` (``Rᵢ``, ``oᵢ`` from :func:`~workbench.kinematics.link
 - inwards: the joint passes on ``fᵢ = Fᵢ + fᵢ₊₁`` and, about ``oᵢ``,
   ``nᵢ = Nᵢ + (cᵢ − oᵢ) × Fᵢ + nᵢ₊₁ + (oᵢ₊₁ − oᵢ) × fᵢ₊₁``; its torque is ``τᵢ = zᵢ · nᵢ``.
 
+The recursion runs in C (``_rnea.c``, one sample at a time, the chain in registers) when
+it is built; the numpy form (:func:`_recursion`, whole rows of K samples at once) is its
+reference, tested against it, and its stand-in without a compiler.
+
 Units: rad, rad/s, rad/s², N·m; arrays of shape (K, n) for n joints.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -37,6 +42,16 @@ import numpy.typing as npt
 from workbench.dynamics import loaded_links
 from workbench.kinematics import link_frames_by_component
 from workbench.robot import Link, RobotModel
+
+try:
+    import workbench._rnea as EXTENSION
+except ImportError:  # not built (installed without a C compiler): the recursion runs in numpy
+    EXTENSION = None
+"""The compiled recursion (``_rnea.c``), or None if it is not built."""
+
+COMPILED = EXTENSION is not None and os.environ.get("WORKBENCH_KERNEL", "").strip().lower() != "numpy"
+"""Whether :meth:`SpatialDynamics.inverse_dynamics` runs the compiled recursion: built, and not
+switched off by ``WORKBENCH_KERNEL=numpy`` (read at import, as for the banded back end's kernel)."""
 
 
 @dataclass(frozen=True)
@@ -84,38 +99,9 @@ class SpatialDynamics:
             raise ValueError(f"q, q̇, q̈ need one column for each of the chain's {n} joints, got {q.shape[1]}")
         if not q.shape == qd.shape == qdd.shape:
             raise ValueError(f"q, q̇, q̈ must have the same shape, got {q.shape}, {qd.shape}, {qdd.shape}")
-        p = self._inertials
-        # Component-major (vectors (3, K), rotations (3, 3, K)): numpy's batched 3×3 products
-        # are many times slower than whole-row arithmetic at this size.
         rot, org = link_frames_by_component(self.robot, q)  # (n, 3, 3, K), (n, 3, K)
-        k = len(q)
-        qd, qdd = qd.T, qdd.T
-        w, dw = np.zeros((3, k)), np.zeros((3, k))
-        acc = np.broadcast_to(-p.gravity[:, None], (3, k))
-        axes, to_com = np.empty((n, 3, k)), np.empty((n, 3, k))
-        forces, moments = np.empty((n, 3, k)), np.empty((n, 3, k))
-        for i in range(n):
-            if i:
-                r = org[i] - org[i - 1]
-                acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
-            z = axes[i] = _turn(rot[i], p.axis[i])
-            dw = dw + z * qdd[i] + _cross(w, z * qd[i])
-            w = w + z * qd[i]
-            rho = to_com[i] = _turn(rot[i], p.com[i])
-            acc_com = acc + _cross(dw, rho) + _cross(w, _cross(w, rho))
-            forces[i] = p.mass[i] * acc_com
-            # I ω̇ + ω × I ω with I = R Ī Rᵀ: Ī applied in the link's own axes
-            spin = _turn(rot[i], p.inertia[i] @ _turn_back(rot[i], w))
-            moments[i] = _turn(rot[i], p.inertia[i] @ _turn_back(rot[i], dw)) + _cross(w, spin) + _cross(rho, forces[i])
-        tau = np.empty((n, k))
-        f, m = np.zeros((3, k)), np.zeros((3, k))
-        for i in reversed(range(n)):
-            if i < n - 1:
-                m = m + _cross(org[i + 1] - org[i], f)
-            f = f + forces[i]
-            m = m + moments[i]
-            tau[i] = (axes[i] * m).sum(axis=0)
-        return tau.T
+        recursion = _compiled if COMPILED else _recursion
+        return recursion(self._inertials, rot, org, qd.T, qdd.T).T
 
     def gravity_torque(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """g(q) = ID(q, 0, 0) (K, n) in N·m: the static torque of the chain and payload at q (K, n).
@@ -149,6 +135,50 @@ class SpatialDynamics:
         eye = np.broadcast_to(np.eye(n)[None], (k, n, n)).transpose(1, 0, 2).reshape(n * k, n)
         cols = free.inverse_dynamics(np.tile(q, (n, 1)), np.zeros((n * k, n)), eye)
         return cols.reshape(n, k, n).transpose(1, 2, 0)
+
+
+def _recursion(p: _Inertials, rot: np.ndarray, org: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """The recursion in numpy, on whole rows of K samples: τ (n, K) for the frames rot (n, 3, 3, K),
+    org (n, 3, K) and q̇, q̈ (n, K). The reference of the compiled one, and its stand-in where it is not built."""
+    # Component-major (vectors (3, K), rotations (3, 3, K)): numpy's batched 3×3 products
+    # are many times slower than whole-row arithmetic at this size.
+    n, k = qd.shape
+    w, dw = np.zeros((3, k)), np.zeros((3, k))
+    acc = np.broadcast_to(-p.gravity[:, None], (3, k))
+    axes, to_com = np.empty((n, 3, k)), np.empty((n, 3, k))
+    forces, moments = np.empty((n, 3, k)), np.empty((n, 3, k))
+    for i in range(n):
+        if i:
+            r = org[i] - org[i - 1]
+            acc = acc + _cross(dw, r) + _cross(w, _cross(w, r))
+        z = axes[i] = _turn(rot[i], p.axis[i])
+        dw = dw + z * qdd[i] + _cross(w, z * qd[i])
+        w = w + z * qd[i]
+        rho = to_com[i] = _turn(rot[i], p.com[i])
+        acc_com = acc + _cross(dw, rho) + _cross(w, _cross(w, rho))
+        forces[i] = p.mass[i] * acc_com
+        # I ω̇ + ω × I ω with I = R Ī Rᵀ: Ī applied in the link's own axes
+        spin = _turn(rot[i], p.inertia[i] @ _turn_back(rot[i], w))
+        moments[i] = _turn(rot[i], p.inertia[i] @ _turn_back(rot[i], dw)) + _cross(w, spin) + _cross(rho, forces[i])
+    tau = np.empty((n, k))
+    f, m = np.zeros((3, k)), np.zeros((3, k))
+    for i in reversed(range(n)):
+        if i < n - 1:
+            m = m + _cross(org[i + 1] - org[i], f)
+        f = f + forces[i]
+        m = m + moments[i]
+        tau[i] = (axes[i] * m).sum(axis=0)
+    return tau
+
+
+def _compiled(p: _Inertials, rot: np.ndarray, org: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """:func:`_recursion` in C (``_rnea.c``, one sample at a time), the same arguments and result."""
+    assert EXTENSION is not None, "used only when built"
+    tau = np.empty(qd.shape)
+    c = np.ascontiguousarray
+    EXTENSION.inverse_dynamics(c(rot), c(org), c(qd), c(qdd), c(p.axis), c(p.com), c(p.mass), c(p.inertia),
+                               c(p.gravity), tau)
+    return tau
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
