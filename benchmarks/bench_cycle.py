@@ -4,7 +4,9 @@ Usage: python benchmarks/bench_cycle.py [--runs 5] [--grid 1000] [--eta 0.5] [--
                                         [--profile 0]
 
 The cycle (loaded leg, dump, return leg; :mod:`workbench.planner.cycle`) is planned jerk-limited with
-the hydraulic rows and verified, by each back end in the same run. Two cases per back end:
+the hydraulic rows and verified, by each back end in the same run; the banded back end's legs both
+one by one and at once (in threads, as :func:`workbench.planner.cycle.leg_threads` plans them at
+this grid; the banded/Clarabel ratios are of each back end's default). Three cases per back end:
 
 - **cold**: the first plan of the task, the task references (an η₁ = 1 plan of each leg,
   kept in :data:`workbench.planner.pipeline.CACHES`), nor anything else of the paths (joint paths,
@@ -17,7 +19,7 @@ the hydraulic rows and verified, by each back end in the same run. Two cases per
 Printed as medians over ``--runs`` runs: each leg's plan time (its ``solver.plan_time_s``: path,
 clearance, dynamics, every solve and the verification of that leg), the whole cycle's wall time of
 ``plan()`` (the legs plus the cycle's references and the join), the banded/Clarabel ratio, each
-plan's status, cycle time and solves. A second table says where the time goes, per stage, from timers
+plan's status, cycle time and solves. A second table says where the time goes with the legs one by one, per stage, from timers
 put around the pipeline's stages from outside the package (module attributes wrapped, nothing
 added to the package): path and IK, the clearance check, the task references (their own path, rows
 and solves), the convex problem's build (path dynamics and rows), the solves, the verification of each
@@ -41,11 +43,11 @@ import time
 import warnings
 from collections import defaultdict
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from typing import Any
 
 from workbench.app.state import COARSE_GRID  # the workbench's grid while a waypoint is dragged
-from workbench.planner import caches, pipeline
+from workbench.planner import caches, cycle, pipeline
 from workbench.robot import load_robot
 from workbench.scenario import load_scenario
 
@@ -106,16 +108,23 @@ class StageTimers:
             pipeline.backend_solve = backend  # type: ignore[assignment]
 
 
-def timed_plan(request, robot, backend: str, cold: bool, warm=None) -> tuple[float, Any, dict[str, float]]:
-    """(wall s, outcome, seconds per stage) of one cycle plan; ``cold``: with the references not cached;
-    ``warm``: a previous outcome to start from."""
+def timed_plan(request, robot, backend: str, at_once: bool, cold: bool,
+               warm=None) -> tuple[float, Any, dict[str, float]]:
+    """(wall s, outcome, seconds per stage) of one cycle plan; ``at_once``: the legs in threads (as
+    :func:`workbench.planner.cycle.leg_threads` decides; no stages then: the timers of concurrent legs
+    would overlap), else one by one; ``cold``: with the references not cached; ``warm``: a previous
+    outcome to start from."""
     if cold:
         pipeline.CACHES.clear()
+    cycle.LEG_THREADS = None if at_once else 1
     timers = StageTimers()
-    with timers.installed():
-        start = time.perf_counter()
-        out = pipeline.plan(request, robot, backend=backend, warm=warm)
-        wall = time.perf_counter() - start
+    try:
+        with timers.installed() if not at_once else nullcontext():
+            start = time.perf_counter()
+            out = pipeline.plan(request, robot, backend=backend, warm=warm)
+            wall = time.perf_counter() - start
+    finally:
+        cycle.LEG_THREADS = None
     return wall, out, dict(timers.seconds)
 
 
@@ -156,32 +165,39 @@ def main() -> None:
     pipeline.plan(request, robot, backend=backends[0])  # warm-up: imports, geometry and kernel caches
     print(f"truck-loading cycle: 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
           f"{request.payload_kg:g} kg; medians of {args.runs} runs (target: banded ≤ {TARGET_S} s)")
-    print(f"{'backend':>8} {'case':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
+    threads = cycle.leg_threads(request)
+    print(f"legs planned at once at grid {args.grid}: {threads} (cycle.leg_threads)")
+    print(f"{'backend':>8} {'legs':>7} {'case':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
           f"{'status':>16} {'verified':>8} {'T cycle s':>9} {'t/h':>6} {'solves':>6}")
     medians: dict[tuple[str, str], float] = {}
     succeeded: dict[str, bool] = {}
     stages: dict[tuple[str, str], dict[str, float]] = {}
-    for backend in backends:
+    # Clarabel's solves are one at a time in a process (cvxpy is not thread-safe): its legs one by one.
+    modes = [(b, at_once) for b in backends for at_once in ((False, True) if b == "banded" and threads > 1 else (False,))]
+    for backend, at_once in modes:
         runs: dict[str, list[tuple[float, Any, dict[str, float]]]] = {"cold": [], "warm": [], "last": []}
         for _ in range(args.runs):
-            runs["cold"].append(timed_plan(request, robot, backend, cold=True))
-            runs["warm"].append(timed_plan(request, robot, backend, cold=False))
+            runs["cold"].append(timed_plan(request, robot, backend, at_once, cold=True))
+            runs["warm"].append(timed_plan(request, robot, backend, at_once, cold=False))
             previous = runs["warm"][-1][1]
-            runs["last"].append(timed_plan(request, robot, backend, cold=False, warm=previous if previous.ok else None))
+            runs["last"].append(timed_plan(request, robot, backend, at_once, cold=False,
+                                           warm=previous if previous.ok else None))
+        legs_label = "at-once" if at_once else "1-by-1"
         for case, done in runs.items():
             out = done[-1][1]
             legs = [median([o.legs[k].solver.plan_time_s if len(o.legs) > k and o.legs[k].solver else float("nan")
                             for _, o, _ in done]) for k in range(3)]
             wall = median([w for w, _, _ in done])
-            medians[backend, case] = wall
-            # The stages of the median run (medians per stage would not add up to a plan).
-            mid_wall, _, mid_stages = sorted(done, key=lambda run: run[0])[(len(done) - 1) // 2]
-            stages[backend, case] = {s: mid_stages.get(s, 0.0) for s in STAGES} | {"total": mid_wall}
+            if at_once or threads == 1 or backend != "banded":  # each back end's default
+                medians[backend, case] = wall
+            if not at_once:  # the stages of the median run (medians per stage would not add up to a plan)
+                mid_wall, _, mid_stages = sorted(done, key=lambda run: run[0])[(len(done) - 1) // 2]
+                stages[backend, case] = {s: mid_stages.get(s, 0.0) for s in STAGES} | {"total": mid_wall}
             ok = all(o.ok for _, o, _ in done)
             succeeded[backend] = succeeded.get(backend, True) and ok
             tph = out.cycle.tonnes_per_hour if out.cycle else float("nan")
             solves = out.solver.solves if out.solver else 0
-            print(f"{backend:>8} {case:>4} {legs[0]:8.3f} {legs[1]:7.3f} {legs[2]:8.3f} {wall:8.3f} "
+            print(f"{backend:>8} {legs_label:>7} {case:>4} {legs[0]:8.3f} {legs[1]:7.3f} {legs[2]:8.3f} {wall:8.3f} "
                   f"{out.status.value:>16} {ok!s:>8} {out.time_s:9.3f} {tph:6.2f} {solves:6d}")
             if not out.ok:
                 print(f"{'':>14}{out.message[:150]}")
@@ -193,7 +209,7 @@ def main() -> None:
             else:  # the time to a failure is no plan time
                 failed = ", ".join(b for b, ok in succeeded.items() if not ok)
                 print(f"banded/clarabel {case}: none ({failed} did not plan the cycle; {ratio:.3f} against its time to fail)")
-    print("\nwhere the time goes (s per cycle plan: the stages of the median run, and their share of it)")
+    print("\nwhere the time goes, legs one by one (s per cycle plan: the stages of the median run, and their share of it)")
     print(f"{'backend':>8} {'case':>4} " + " ".join(f"{s:>18}" for s in (*STAGES, "other", "outside solver")))
     for (backend, case), st in stages.items():
         other = st["total"] - sum(st[s] for s in STAGES)

@@ -49,10 +49,10 @@ def test_bench_backends_prints_its_tables(extra):
 def test_bench_cycle_prints_a_verified_cycle_cold_warm_and_from_the_last_and_where_the_time_goes():
     out = run("bench_cycle.py", "--grid", "60", "--runs", "1", "--backends", "banded", "--drag-steps", "2")
     rows = [line.split() for line in out.splitlines() if line.strip().startswith("banded")]
-    plans, stages = rows[:3], rows[3:]
-    assert [row[1] for row in plans] == ["cold", "warm", "last"]
-    assert all(row[6] == "ok" and row[7] == "True" for row in plans)  # status, verified
-    assert all(float(row[8]) > 0 for row in plans)  # the cycle time
+    plans, stages = rows[:3], rows[3:]  # grid 60: the legs one by one only
+    assert [row[1:3] for row in plans] == [["1-by-1", case] for case in ("cold", "warm", "last")]
+    assert all(row[7] == "ok" and row[8] == "True" for row in plans)  # status, verified
+    assert all(float(row[9]) > 0 for row in plans)  # the cycle time
     assert [row[1] for row in stages] == ["cold", "warm", "last"] and "outside solver" in out
     assert int(plans[2][-1]) < int(plans[1][-1])  # started from the last plan: fewer solves
     drags = [line.split() for line in out.splitlines() if line.strip().startswith("grid")]

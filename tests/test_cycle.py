@@ -7,12 +7,14 @@ Grid 100 (the legs' plans are the pipeline's as at any grid; the Clarabel plan c
 from __future__ import annotations
 
 import functools
+import os
 import warnings
 
 import numpy as np
 import pytest
 from _core import robot
 
+from workbench.planner import cycle as cycle_module
 from workbench.planner.pipeline import PlanOutcome, PlanStatus, plan
 from workbench.scenario import load_scenario
 from workbench.verify import HydraulicLimits, verify
@@ -182,3 +184,25 @@ def test_a_replan_starts_with_the_limits_its_warm_plan_was_tightened_to():
     for out in (carried, dropped):
         assert max(float(r.max()) for r in out.verification.ratios.values()) <= 1.001
     assert carried.time_s == pytest.approx(dropped.time_s, rel=1e-3)
+
+
+@pytest.mark.parametrize("changes", [{}, {"payload_kg": 5000.0}], ids=["verified", "refused"])
+def test_legs_planned_at_once_give_the_plan_of_legs_planned_one_by_one(monkeypatch, changes):
+    """On a grid where the legs are planned in threads, the cycle is the one planned leg after leg:
+    the same profiles bit for bit, durations and messages (and for a cycle whose loaded leg is
+    refused, the same refusal with that leg alone)."""
+    request = truck_loading(cycle_module.PARALLEL_MIN_GRID, **changes)
+    monkeypatch.setattr(cycle_module, "LEG_THREADS", None)
+    assert cycle_module.leg_threads(request) == min(3, len(os.sched_getaffinity(0)))
+    assert cycle_module.leg_threads(truck_loading(cycle_module.PARALLEL_MIN_GRID - 1)) == 1
+    at_once = plan(request, robot())
+    monkeypatch.setattr(cycle_module, "LEG_THREADS", 1)
+    one_by_one = plan(request, robot())
+    assert at_once.ok == one_by_one.ok == (not changes)
+    assert at_once.message == one_by_one.message
+    assert len(at_once.legs) == len(one_by_one.legs) == (3 if at_once.ok else 1)
+    for mine, theirs in zip(at_once.legs, one_by_one.legs):
+        assert mine.message == theirs.message
+        np.testing.assert_equal(mine.time_s, theirs.time_s)  # nan for a refused leg
+        if mine.b is not None or theirs.b is not None:
+            np.testing.assert_array_equal(mine.b, theirs.b)

@@ -135,6 +135,13 @@ def refused_row(job: Job, reason: str) -> dict:
             **(dict.fromkeys(CYCLE_COLUMNS, math.nan) if cycle else {})}
 
 
+def one_leg_at_a_time() -> None:
+    """A sweep worker's initializer: its cycles' legs one after another (the workers already fill the CPUs)."""
+    from workbench.planner import cycle
+
+    cycle.LEG_THREADS = 1
+
+
 def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", workers: int | None = None,
               progress=None) -> list[dict]:
     """Plan all jobs in parallel across cores (``workers`` processes, default one per core; with one, in this
@@ -164,7 +171,7 @@ def run_sweep(base: PlanRequest, payloads, etas, backend: str = "banded", worker
                 rows[k] = run_job(jobs[k])
                 bar.advance(task)
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            with ProcessPoolExecutor(max_workers=workers, initializer=one_leg_at_a_time) as pool:
                 futures = {pool.submit(run_job, jobs[k]): k for k in runnable}
                 for fut in as_completed(futures):
                     rows[futures[fut]] = fut.result()

@@ -10,6 +10,7 @@ hold η₁ alone and the energy is a linear term over an epigraph of the pump pr
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
@@ -69,6 +70,11 @@ def _pump_energy(problem: PlanningProblem, x, to_a, to_mid, weight: float):
     return joules @ z + float(joules.sum() * pump.margin_mpa), rows
 
 
+_ONE_AT_A_TIME = threading.Lock()
+"""cvxpy is not thread-safe (its maintainers, cvxpy/cvxpy#1021): one solve at a time in a process, as
+the legs of a cycle may be planned in threads (:mod:`workbench.planner.cycle`)."""
+
+
 def solve(
     problem: PlanningProblem,
     jerk: JerkModel | None = None,
@@ -77,11 +83,18 @@ def solve(
     warm_start=None,
 ) -> SolveResult:
     """Solve the problem (with the given convex jerk and power rows, if any) with Clarabel
-    (a :class:`workbench.planner.problem.Backend`).
+    (a :class:`workbench.planner.problem.Backend`); from any thread, one solve at a time.
 
     ``warm_start`` is accepted for a uniform back-end signature and ignored:
     Clarabel's interior-point method has no warm start.
     """
+    with _ONE_AT_A_TIME:
+        return _solve(problem, jerk, power, b_scale)
+
+
+def _solve(problem: PlanningProblem, jerk: JerkModel | None, power: PowerModel | None,
+           b_scale: float | None) -> SolveResult:
+    """:func:`solve`'s work, under its lock."""
     import cvxpy as cp  # only this back end needs cvxpy
 
     start = time.perf_counter()

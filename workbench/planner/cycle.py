@@ -14,7 +14,8 @@ not modelled.
 The legs share one objective: each is planned with the cycle's references, the sums of the
 legs' task references (T_ref, E_ref of :mod:`workbench.planner.objective`), so the solver weight
 w is the same on all and ``w·ΣT + (1 − w)·ΣE``, the normalised objective of the whole cycle, is
-minimised leg by leg (the legs meet at rest, so they do not constrain each other).
+minimised leg by leg (the legs meet at rest, so they do not constrain each other). So the legs
+can be planned at once, in threads (:func:`leg_threads`), with the same outcome.
 
 The cycle's outcome is a :class:`~workbench.planner.pipeline.PlanOutcome` whose samples,
 verification, hydraulic state, duration and energies are the legs' joined on one clock (each leg
@@ -25,7 +26,9 @@ the loaded leg's, and ``legs`` holds every leg's outcome.
 from __future__ import annotations
 
 import math
+import os
 import re
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING
 
@@ -42,6 +45,12 @@ if TYPE_CHECKING:
     from workbench.planner.pipeline import PlanOutcome
 
 LEG_NAMES = ("loaded leg", "dump", "return leg")
+
+PARALLEL_MIN_GRID = 300
+"""The coarsest grid whose legs :func:`leg_threads` plans at once."""
+
+LEG_THREADS: int | None = None
+"""Legs planned at once, if set (else :func:`leg_threads` decides)."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +91,7 @@ def cycle_legs(request: PlanRequest) -> tuple[PlanRequest, PlanRequest, PlanRequ
 
 def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: PlanOutcome | None = None) -> PlanOutcome:
     """Plan a loading cycle (see the module's docstring); ``warm``: a cycle's previous outcome."""
-    from workbench.planner.pipeline import PlanOutcome, PlanStatus, plan
+    from workbench.planner.pipeline import PlanOutcome, PlanStatus
 
     try:
         plan_robot = machine_of(robot) if request.spatial else robot
@@ -97,8 +106,7 @@ def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: Plan
     d = request.dump_waypoint or 0
     offset = (0, d, d + 1)
     outcomes: list[PlanOutcome] = []
-    for name, leg, first, leg_warm in zip(LEG_NAMES, legs, offset, warm_legs):
-        out = plan(leg, robot, backend=backend, warm=leg_warm)
+    for name, leg, first, out in zip(LEG_NAMES, legs, offset, _planned_legs(legs, robot, backend, warm_legs)):
         if not out.ok:
             where = f"{name} (waypoints {first + 1}–{first + len(leg.waypoints)})"
             return replace(out, request=request, message=f"{where}: {renumbered(out.message, first)}",
@@ -106,6 +114,43 @@ def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: Plan
                            segment=None if out.segment is None else out.segment + first, legs=tuple(outcomes) + (out,))
         outcomes.append(out)
     return joined(request, outcomes)
+
+
+def leg_threads(request: PlanRequest) -> int:
+    """How many legs of a cycle (request's grid) are planned at once, each in a thread of its own.
+
+    A leg's solves and inverse dynamics run in C with the GIL released, and they are most of a leg's
+    time on a fine grid; so there the legs share the CPUs this process may use. On a coarse one
+    (below :data:`PARALLEL_MIN_GRID`) a leg is mostly Python, which holds the GIL, and threads would
+    only take turns at it. :data:`LEG_THREADS` overrides the count (a sweep's worker processes set 1:
+    they are already one per CPU).
+    """
+    if LEG_THREADS is not None:
+        return max(1, min(LEG_THREADS, len(LEG_NAMES)))
+    if request.grid < PARALLEL_MIN_GRID:
+        return 1
+    return max(1, min(len(LEG_NAMES), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                      else os.cpu_count() or 1))
+
+
+
+def _planned_legs(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: str,
+                  warm_legs: tuple[PlanOutcome | None, ...]) -> list[PlanOutcome]:
+    """Each leg's outcome, in order: one after another up to the first that fails, or all at once
+    (:func:`leg_threads`; the outcomes are the same, only the wall time differs)."""
+    from workbench.planner.pipeline import plan
+
+    threads = leg_threads(legs[0])
+    if threads == 1:
+        outcomes = []
+        for leg, warm in zip(legs, warm_legs):
+            outcomes.append(plan(leg, robot, backend=backend, warm=warm))
+            if not outcomes[-1].ok:
+                break
+        return outcomes
+    with ThreadPoolExecutor(threads, thread_name_prefix="cycle-leg") as pool:
+        futures = [pool.submit(plan, leg, robot, backend=backend, warm=warm) for leg, warm in zip(legs, warm_legs)]
+        return [f.result() for f in futures]
 
 
 def renumbered(message: str, first: int) -> str:
