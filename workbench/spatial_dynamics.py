@@ -145,7 +145,7 @@ def _recursion(p: _Inertials, rot: np.ndarray, org: np.ndarray, qd: np.ndarray, 
     n, k = qd.shape
     w, dw = np.zeros((3, k)), np.zeros((3, k))
     acc = np.broadcast_to(-p.gravity[:, None], (3, k))
-    axes, to_com = np.empty((n, 3, k)), np.empty((n, 3, k))
+    axes = np.empty((n, 3, k))
     forces, moments = np.empty((n, 3, k)), np.empty((n, 3, k))
     for i in range(n):
         if i:
@@ -154,7 +154,7 @@ def _recursion(p: _Inertials, rot: np.ndarray, org: np.ndarray, qd: np.ndarray, 
         z = axes[i] = _turn(rot[i], p.axis[i])
         dw = dw + z * qdd[i] + _cross(w, z * qd[i])
         w = w + z * qd[i]
-        rho = to_com[i] = _turn(rot[i], p.com[i])
+        rho = _turn(rot[i], p.com[i])
         acc_com = acc + _cross(dw, rho) + _cross(w, _cross(w, rho))
         forces[i] = p.mass[i] * acc_com
         # I ω̇ + ω × I ω with I = R Ī Rᵀ: Ī applied in the link's own axes

@@ -117,21 +117,20 @@ def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: Plan
 
 
 def leg_threads(request: PlanRequest) -> int:
-    """How many legs of a cycle (request's grid) are planned at once, each in a thread of its own.
+    """How many legs of the cycle ``request`` are planned at once, each in a thread of its own.
 
-    A leg's solves and inverse dynamics run in C with the GIL released, and they are most of a leg's
-    time on a fine grid; so there the legs share the CPUs this process may use. On a coarse one
-    (below :data:`PARALLEL_MIN_GRID`) a leg is mostly Python, which holds the GIL, and threads would
-    only take turns at it. :data:`LEG_THREADS` overrides the count (a sweep's worker processes set 1:
-    they are already one per CPU).
+    A leg's solves and inverse dynamics run in C with the GIL released, and on a fine grid they
+    are most of its time: there the legs share the CPUs this process may use. On a coarse grid
+    (below :data:`PARALLEL_MIN_GRID`) a leg is mostly Python, which holds the GIL, and threads
+    would only take turns at it. :data:`LEG_THREADS` overrides the count (a sweep's worker
+    processes set 1: they are one per CPU already).
     """
     if LEG_THREADS is not None:
         return max(1, min(LEG_THREADS, len(LEG_NAMES)))
     if request.grid < PARALLEL_MIN_GRID:
         return 1
-    return max(1, min(len(LEG_NAMES), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                      else os.cpu_count() or 1))
-
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return min(len(LEG_NAMES), cpus)
 
 
 def _planned_legs(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: str,
