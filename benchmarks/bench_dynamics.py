@@ -1,13 +1,14 @@
-"""The machine's inverse dynamics: the compiled recursion (``_rnea.c``) beside the numpy rows, in one run.
+"""The machine's link frames and inverse dynamics: the compiled chain (``_chain.c``) beside the numpy rows.
 
 Usage: python benchmarks/bench_dynamics.py [--runs 5] [--rounds 3] [--samples 200 1000 3000 10000] [--drag-steps 8]
 
 Two tables, each as medians with compiled/numpy ratios:
 
-- **one call** of :meth:`SpatialDynamics.inverse_dynamics` on the four-joint machine with the
-  rated payload, at K seeded random states (the link frames kept from a first call, as the planner's
-  repeated calls find them, so the two columns time the recursion and its glue);
-- **whole plans** of the ``truck-loading`` cycle at η₁ 0.5, the recursion switched between rounds
+- **one call** on the four-joint machine with the rated payload, at K seeded random states: of
+  the link frames (computed afresh, ``kinematics._frames``) and of
+  :meth:`SpatialDynamics.inverse_dynamics` (the link frames kept from a first call, as the
+  planner's repeated calls find them, so the two columns time the recursion and its glue);
+- **whole plans** of the ``truck-loading`` cycle at η₁ 0.5, the chain's C switched on and off
   (``--rounds`` interleaved rounds, so the machine's load falls on both alike): a replan from the last plan at grid
   1000, and a drag step of waypoint 3 (5 mm a step, each plan from the previous, the per-path
   caches emptied before each drag) at the preview grid and the full one.
@@ -23,7 +24,7 @@ import time
 
 import numpy as np
 
-from workbench import spatial_dynamics
+from workbench import kinematics, spatial_dynamics
 from workbench.app.state import COARSE_GRID
 from workbench.planner import pipeline
 from workbench.robot import load_machine, load_robot
@@ -45,15 +46,18 @@ def calls_table(samples: list[int], runs: int) -> None:
     machine = load_machine()
     dyn = spatial_dynamics.SpatialDynamics(machine, machine.rated_payload_kg)
     rng = np.random.default_rng(7)
-    print("one call of inverse_dynamics, four-joint machine (ms, median)")
-    print(f"{'samples':>8} {'numpy':>9} {'compiled':>9} {'ratio':>7}")
+    print("one call, four-joint machine (ms, median)")
+    print(f"{'samples':>8} {'frames numpy':>13} {'compiled':>9} {'ratio':>6} {'dynamics numpy':>15} {'compiled':>9} "
+          f"{'ratio':>6}")
     for k in samples:
         q, qd, qdd = (rng.uniform(-2, 2, (k, 4)) for _ in range(3))
-        times = {}
+        frames, dynamics = {}, {}
         for compiled in (False, True):
-            spatial_dynamics.COMPILED = compiled
-            times[compiled] = median_call(lambda: dyn.inverse_dynamics(q, qd, qdd), 10 * runs)
-        print(f"{k:>8} {times[False] * 1e3:>9.3f} {times[True] * 1e3:>9.3f} {times[True] / times[False]:>7.2f}")
+            kinematics.COMPILED = compiled
+            frames[compiled] = median_call(lambda: kinematics._frames(machine, q), 10 * runs)
+            dynamics[compiled] = median_call(lambda: dyn.inverse_dynamics(q, qd, qdd), 10 * runs)
+        print(f"{k:>8} {frames[False] * 1e3:>13.3f} {frames[True] * 1e3:>9.3f} {frames[True] / frames[False]:>6.2f} "
+              f"{dynamics[False] * 1e3:>15.3f} {dynamics[True] * 1e3:>9.3f} {dynamics[True] / dynamics[False]:>6.2f}")
 
 
 def plans_table(runs: int, rounds: int, drag_steps: int) -> None:
@@ -85,7 +89,7 @@ def plans_table(runs: int, rounds: int, drag_steps: int) -> None:
     seconds: dict[tuple[str, bool], list[float]] = {}
     for _ in range(rounds):
         for compiled in (False, True):
-            spatial_dynamics.COMPILED = compiled
+            kinematics.COMPILED = compiled
             for name, case in cases.items():
                 seconds.setdefault((name, compiled), []).append(case())
     print(f"\nwhole plans of the truck-loading cycle, η₁ 0.5 (s, median of each of {rounds} interleaved rounds)")
@@ -105,8 +109,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--drag-steps", type=int, default=8)
     args = parser.parse_args()
-    if spatial_dynamics.EXTENSION is None:
-        raise SystemExit("the compiled recursion workbench._rnea is not built (pip install -e . with a C compiler)")
+    if kinematics.EXTENSION is None:
+        raise SystemExit("the compiled chain workbench._chain is not built (pip install -e . with a C compiler)")
     calls_table(args.samples, args.runs)
     plans_table(args.runs, args.rounds, args.drag_steps)
 

@@ -238,20 +238,20 @@ def test_kernel_solves_run_in_parallel_threads():
 
 
 def test_kernel_switch_by_environment():
-    """WORKBENCH_KERNEL=numpy makes solve() run the numpy iterations and the spatial dynamics the
-    numpy recursion (read at import); without it each compiled part runs whenever it is built."""
+    """WORKBENCH_KERNEL=numpy makes solve() run the numpy iterations and the chain's frames and
+    dynamics the numpy rows (read at import); without it each compiled part runs whenever it is built."""
     import os
     import subprocess
     import sys
 
-    from workbench import spatial_dynamics
+    from workbench import kinematics
 
-    code = ("from workbench.planner.banded_backend import BandedSolver; from workbench import spatial_dynamics; "
-            "print(BandedSolver().phase_two, spatial_dynamics.COMPILED)")
+    code = ("from workbench.planner.banded_backend import BandedSolver; from workbench import kinematics; "
+            "print(BandedSolver().phase_two, kinematics.COMPILED)")
     env = {**os.environ, "WORKBENCH_KERNEL": "numpy"}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
     assert out.split() == ["numpy", "False"]
     switched_off = os.environ.get("WORKBENCH_KERNEL", "").strip().lower() == "numpy"
     assert kernel.SELECTED == (kernel.EXTENSION is not None and not switched_off)
-    assert spatial_dynamics.COMPILED == (spatial_dynamics.EXTENSION is not None and not switched_off)
+    assert kinematics.COMPILED == (kinematics.EXTENSION is not None and not switched_off)
     assert BandedSolver().phase_two == ("kernel" if kernel.SELECTED else "numpy")

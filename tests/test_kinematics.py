@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 from _core import robot
 
+from workbench import kinematics
 from workbench.kinematics import PlanarArm, inverse_kinematics, link_frames, tip_pose
 
 
@@ -117,3 +118,33 @@ def test_kept_link_frames_are_the_frames_of_those_angles_and_of_that_robot():
     assert 0 < kinematics._MEMO._bytes <= kinematics.FRAMES_KEPT_BYTES
     assert kinematics._MEMO._bytes == sum(
         entry[1].nbytes + sum(a.nbytes for a in entry[2]) for entry in kinematics._MEMO._kept.values())
+
+
+@pytest.mark.skipif(kinematics.EXTENSION is None,
+                    reason="the compiled chain workbench._chain is not built (pip install -e . needs a C compiler)")
+def test_the_compiled_link_frames_are_the_numpy_ones():
+    """_chain.c and the numpy rows give the same frames to 1e-14, for the arm, the machine and a
+    chain with its joint origins turned about arbitrary axes and a tilted base, at 1 sample, a
+    count that is not a whole number of the C code's tiles, and a thousand; lengths that do not
+    fit are refused by name."""
+    from test_spatial_dynamics import awkward_machine
+
+    from workbench.robot import load_machine
+
+    rng = np.random.default_rng(47)
+    for chain in (robot(), load_machine(), awkward_machine()):
+        n = len(chain.links)
+        for count in (1, 17, 1000):
+            q = rng.uniform(-4, 4, (count, n))
+            compiled, reference = kinematics._compiled_frames(chain, q), kinematics._numpy_frames(chain, q)
+            for mine, theirs in zip(compiled, reference):
+                assert mine.shape == theirs.shape
+                np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-14)
+    q = np.zeros((4, 3))
+    rots, origins = np.empty((3, 3, 3, 4)), np.empty((3, 3, 3))  # origins one sample short
+    parts = [np.ascontiguousarray(m) for m in zip(*(kinematics._turn_parts(link) for link in robot().links))]
+    shift = np.array([link.origin_translation for link in robot().links])
+    base = robot().base_to_first
+    with pytest.raises(ValueError, match="org"):
+        kinematics.EXTENSION.link_frames(base[:3, :3].copy(), base[:3, 3].copy(), *parts, shift, q.T.copy(), rots,
+                                         origins)

@@ -14,7 +14,7 @@ from test_dynamics import awkward_robot
 from workbench.dynamics import ArmDynamics, path_dynamics
 from workbench.kinematics import bucket_point, inverse_kinematics, link_frames
 from workbench.robot import MACHINE_JOINT_NAMES, load_machine
-from workbench import spatial_dynamics
+from workbench import kinematics, spatial_dynamics
 from workbench.spatial_dynamics import SpatialDynamics
 
 MACHINE = load_machine()
@@ -170,15 +170,15 @@ def test_mass_matrix_identities_and_no_gravity_about_the_swing_axis():
 
 
 requires_compiled = pytest.mark.skipif(
-    spatial_dynamics.EXTENSION is None,
-    reason="the compiled recursion workbench._rnea is not built (pip install -e . needs a C compiler)",
+    kinematics.EXTENSION is None,
+    reason="the compiled chain workbench._chain is not built (pip install -e . needs a C compiler)",
 )
 
 
 @requires_compiled
 @pytest.mark.parametrize("chain", ["machine", "awkward machine", "planar arm"])
 def test_the_compiled_recursion_is_the_numpy_one(chain):
-    """_rnea.c and the numpy rows give the same torques to 1e-12 relative on seeded states (every
+    """_chain.c and the numpy rows give the same torques to 1e-12 relative on seeded states (every
     joint moving, with and without gravity and payload), for 1 sample, a count that is not a
     whole number of the C code's tiles, and a plan's thousand."""
     model = {"machine": MACHINE, "awkward machine": awkward_machine(), "planar arm": awkward_robot()}[chain]
@@ -188,7 +188,7 @@ def test_the_compiled_recursion_is_the_numpy_one(chain):
         q, qd, qdd = rng.uniform(-3, 3, (count, n)), rng.uniform(-2, 2, (count, n)), rng.uniform(-5, 5, (count, n))
         for payload, with_gravity in ((0.0, True), (RATED, True), (RATED, False)):
             dyn = SpatialDynamics(model, payload, with_gravity)
-            rot, org = spatial_dynamics.link_frames_by_component(model, q)
+            rot, org = kinematics.link_frames_by_component(model, q)
             args = (dyn._inertials, rot, org, np.ascontiguousarray(qd.T), np.ascontiguousarray(qdd.T))
             compiled, reference = spatial_dynamics._compiled(*args), spatial_dynamics._recursion(*args)
             assert compiled.shape == reference.shape == (n, count)
@@ -201,17 +201,17 @@ def test_the_compiled_recursion_checks_its_arrays():
     """Lengths that do not fit the chain, and chains longer than the C code holds, are refused by name."""
     dyn = SpatialDynamics(MACHINE)
     p, q = dyn._inertials, np.zeros((5, 4))
-    rot, org = spatial_dynamics.link_frames_by_component(MACHINE, q)
+    rot, org = kinematics.link_frames_by_component(MACHINE, q)
     zero = np.zeros((4, 5))
     with pytest.raises(ValueError, match="org"):
-        spatial_dynamics.EXTENSION.inverse_dynamics(rot, org[:, :, :4].copy(), zero, zero, p.axis, p.com, p.mass,
+        kinematics.EXTENSION.inverse_dynamics(rot, org[:, :, :4].copy(), zero, zero, p.axis, p.com, p.mass,
                                                     p.inertia, p.gravity, np.empty((4, 5)))
     with pytest.raises(ValueError, match="tau"):
-        spatial_dynamics.EXTENSION.inverse_dynamics(rot, org, zero, zero, p.axis, p.com, p.mass, p.inertia,
+        kinematics.EXTENSION.inverse_dynamics(rot, org, zero, zero, p.axis, p.com, p.mass, p.inertia,
                                                     p.gravity, np.empty((4, 4)))
     many = np.zeros(9)
     with pytest.raises(ValueError, match="1 to 8 links"):
-        spatial_dynamics.EXTENSION.inverse_dynamics(rot, org, zero, zero, p.axis, p.com, many, p.inertia,
+        kinematics.EXTENSION.inverse_dynamics(rot, org, zero, zero, p.axis, p.com, many, p.inertia,
                                                     p.gravity, np.empty((4, 5)))
 
 

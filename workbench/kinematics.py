@@ -14,6 +14,7 @@ planar arm's (the swing at 0).
 from __future__ import annotations
 
 import hashlib
+import os
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -22,6 +23,17 @@ import numpy as np
 import numpy.typing as npt
 
 from workbench.robot import Link, RobotDescriptionError, RobotModel
+
+try:
+    import workbench._chain as EXTENSION
+except ImportError:  # not built (installed without a C compiler): the chain runs in numpy
+    EXTENSION = None
+"""The compiled chain (``_chain.c``: link frames and Newton–Euler), or None if it is not built."""
+
+COMPILED = EXTENSION is not None and os.environ.get("WORKBENCH_KERNEL", "").strip().lower() != "numpy"
+"""Whether the link frames here and :meth:`~workbench.spatial_dynamics.SpatialDynamics.inverse_dynamics`
+run in C: built, and not switched off by ``WORKBENCH_KERNEL=numpy`` (read at import, as for the
+banded back end's kernel)."""
 
 
 def link_frames(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
@@ -96,7 +108,20 @@ def link_frames_by_component(robot: RobotModel, q: npt.NDArray[np.float64]) -> t
 
 
 def _frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The frames of :func:`link_frames_by_component`, computed."""
+    """The frames of :func:`link_frames_by_component`, computed (in C when :data:`COMPILED`)."""
+    return (_compiled_frames if COMPILED else _numpy_frames)(robot, q)
+
+
+def _turn_parts(link: Link) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """O, O[a]× and O[a]×² (3, 3) of a joint with origin rotation O and axis a, so that
+    origin · Rot(a, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues)."""
+    a, o = link.axis, link.origin_rotation
+    skew = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return o, o @ skew, o @ skew @ skew
+
+
+def _numpy_frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_frames` in numpy, on whole rows of K samples: the reference of the compiled form."""
     k, n = q.shape
     rots, origins = np.empty((n, 3, 3, k)), np.empty((n, 3, k))
     # constant until the first joint
@@ -105,12 +130,22 @@ def _frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for i, link in enumerate(robot.links):
         t = link.origin_translation
         pos = origins[i] = pos + rot[:, 0] * t[0] + rot[:, 1] * t[1] + rot[:, 2] * t[2]
-        # origin · Rot(axis, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues)
-        a, o = link.axis, link.origin_rotation
-        skew = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-        turn = o[:, :, None] + (o @ skew)[:, :, None] * np.sin(q[:, i]) + (o @ skew @ skew)[:, :, None] * (
-            1 - np.cos(q[:, i]))
+        fixed, sine, versine = _turn_parts(link)
+        turn = fixed[:, :, None] + sine[:, :, None] * np.sin(q[:, i]) + versine[:, :, None] * (1 - np.cos(q[:, i]))
         rot = rots[i] = rot[:, :1] * turn[0] + rot[:, 1:2] * turn[1] + rot[:, 2:] * turn[2]
+    return rots, origins
+
+
+def _compiled_frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_numpy_frames` in C (``_chain.c``, one sample at a time): the same arguments and result."""
+    assert EXTENSION is not None, "used only when built"
+    k, n = q.shape
+    rots, origins = np.empty((n, 3, 3, k)), np.empty((n, 3, k))
+    fixed, sine, versine = (np.ascontiguousarray(m) for m in zip(*(_turn_parts(link) for link in robot.links)))
+    shift = np.array([link.origin_translation for link in robot.links], float)
+    base = robot.base_to_first
+    EXTENSION.link_frames(np.ascontiguousarray(base[:3, :3]), np.ascontiguousarray(base[:3, 3]), fixed, sine, versine,
+                          shift, np.ascontiguousarray(q.T), rots, origins)
     return rots, origins
 
 

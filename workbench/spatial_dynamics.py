@@ -23,16 +23,16 @@ joint origin ``oᵢ`` (``Rᵢ``, ``oᵢ`` from :func:`~workbench.kinematics.link
 - inwards: the joint passes on ``fᵢ = Fᵢ + fᵢ₊₁`` and, about ``oᵢ``,
   ``nᵢ = Nᵢ + (cᵢ − oᵢ) × Fᵢ + nᵢ₊₁ + (oᵢ₊₁ − oᵢ) × fᵢ₊₁``; its torque is ``τᵢ = zᵢ · nᵢ``.
 
-The recursion runs in C (``_rnea.c``, one sample at a time, the chain in registers) when
-it is built; the numpy form (:func:`_recursion`, whole rows of K samples at once) is its
-reference, tested against it, and its stand-in without a compiler.
+The recursion runs in C (``_chain.c``, one sample at a time, the chain in registers) when
+it is built (:data:`workbench.kinematics.COMPILED`); the numpy form (:func:`_recursion`, whole
+rows of K samples at once) is its reference, tested against it, and its stand-in without a
+compiler.
 
 Units: rad, rad/s, rad/s², N·m; arrays of shape (K, n) for n joints.
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -40,19 +40,9 @@ import numpy as np
 import numpy.typing as npt
 
 from workbench.dynamics import loaded_links
+from workbench import kinematics
 from workbench.kinematics import link_frames_by_component
 from workbench.robot import Link, RobotModel
-
-try:
-    import workbench._rnea as EXTENSION
-except ImportError:  # not built (installed without a C compiler): the recursion runs in numpy
-    EXTENSION = None
-"""The compiled recursion (``_rnea.c``), or None if it is not built."""
-
-COMPILED = EXTENSION is not None and os.environ.get("WORKBENCH_KERNEL", "").strip().lower() != "numpy"
-"""Whether :meth:`SpatialDynamics.inverse_dynamics` runs the compiled recursion: built, and not
-switched off by ``WORKBENCH_KERNEL=numpy`` (read at import, as for the banded back end's kernel)."""
-
 
 @dataclass(frozen=True)
 class SpatialDynamics:
@@ -100,7 +90,7 @@ class SpatialDynamics:
         if not q.shape == qd.shape == qdd.shape:
             raise ValueError(f"q, q̇, q̈ must have the same shape, got {q.shape}, {qd.shape}, {qdd.shape}")
         rot, org = link_frames_by_component(self.robot, q)  # (n, 3, 3, K), (n, 3, K)
-        recursion = _compiled if COMPILED else _recursion
+        recursion = _compiled if kinematics.COMPILED else _recursion
         return recursion(self._inertials, rot, org, qd.T, qdd.T).T
 
     def gravity_torque(self, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
@@ -172,11 +162,11 @@ def _recursion(p: _Inertials, rot: np.ndarray, org: np.ndarray, qd: np.ndarray, 
 
 
 def _compiled(p: _Inertials, rot: np.ndarray, org: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """:func:`_recursion` in C (``_rnea.c``, one sample at a time), the same arguments and result."""
-    assert EXTENSION is not None, "used only when built"
+    """:func:`_recursion` in C (``_chain.c``, one sample at a time), the same arguments and result."""
+    assert kinematics.EXTENSION is not None, "used only when built"
     tau = np.empty(qd.shape)
     c = np.ascontiguousarray
-    EXTENSION.inverse_dynamics(c(rot), c(org), c(qd), c(qdd), c(p.axis), c(p.com), c(p.mass), c(p.inertia),
+    kinematics.EXTENSION.inverse_dynamics(c(rot), c(org), c(qd), c(qdd), c(p.axis), c(p.com), c(p.mass), c(p.inertia),
                                c(p.gravity), tau)
     return tau
 

@@ -1,23 +1,30 @@
 /*
- * The recursive Newton–Euler of workbench.spatial_dynamics in C, one sample at a time.
+ * The serial chain in C, one sample at a time: the link frames of workbench.kinematics and the
+ * recursive Newton–Euler of workbench.spatial_dynamics, each in the same order of operations as
+ * its numpy form (which works on whole rows of K samples, as a Python loop over samples is slow).
+ * Here samples are handled a tile at a time, gathered from (or scattered to) the component-major
+ * rows, whose entries for one sample are K apart, and each sample's chain stays in registers.
  *
- * The same recursion, in the same base frame and the same order of operations, as
- * ``SpatialDynamics._recursion`` (numpy, whole rows of K samples at once); the rounding of
- * the two differs only where numpy fuses or reorders, so tests/test_spatial_dynamics.py
- * holds them equal to 1e-12 relative. Link i turns about ``z = R a`` through ``o``, its
- * centre of mass is at ``o + R com``; the module docstring of workbench.spatial_dynamics
- * writes the recursion out. The numpy code does the work in rows because a Python loop
- * over samples is slow; here samples are gathered a tile at a time into their own records,
- * and each sample's chain stays in registers and the L1 cache.
+ * ``link_frames``: ``kinematics._frames`` chains each joint's origin and its turn about its
+ * axis, origin · Rot(axis, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues; the three
+ * matrices come from Python). The sines and cosines are libm's, numpy's may differ from them in
+ * the last bit: tests/test_kinematics.py holds the two equal to 1e-14.
  *
- * Arrays are C-contiguous float64, component-major as the numpy code holds them:
- * rot (n, 3, 3, K), org (n, 3, K), qd and qdd (n, K), tau (n, K) written; the chain's
- * axis (n, 3), com (n, 3), mass (n,), inertia (n, 3, 3) about the centre of mass, and
- * gravity (3,). This file checks every length before it reads, then releases the GIL.
+ * ``inverse_dynamics``: ``spatial_dynamics._recursion``. Link i turns about ``z = R a`` through
+ * ``o``, its centre of mass is at ``o + R com``; the module docstring of
+ * workbench.spatial_dynamics writes the recursion out. The rounding differs only where numpy
+ * reorders (its 3×3 products): tests/test_spatial_dynamics.py holds the two equal to 1e-12.
+ *
+ * Arrays are C-contiguous float64, component-major as the numpy code holds them: rot
+ * (n, 3, 3, K), org (n, 3, K), q, qd, qdd and tau (n, K); the chain's constants per link. This
+ * file checks every length before it reads or writes, then releases the GIL.
  */
 
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+
+#include <math.h>
+#include <string.h>
 
 #define MAX_LINKS 8
 #define TILE 16 /* samples gathered at once: the rows of rot are K apart, and read one by one
@@ -155,6 +162,102 @@ static int check_len(const Py_buffer *buf, Py_ssize_t count, const char *name)
     return 0;
 }
 
+/* ---- link frames --------------------------------------------------------------------------- */
+
+typedef struct {
+    Py_ssize_t n, k;
+    const double *base_rot, *base_pos, *fixed, *sine, *versine, *shift, *q;
+    double *rot, *org;
+} Frames;
+
+/* Samples j0 … j0 + count − 1 of every link, a tile at a time (the rows of rot are K apart). */
+static void frames_tile(const Frames *f, Py_ssize_t j0, Py_ssize_t count)
+{
+    const Py_ssize_t n = f->n, k = f->k;
+    double rot[TILE][9], pos[TILE][3];
+    for (Py_ssize_t j = 0; j < count; j++) {
+        memcpy(rot[j], f->base_rot, sizeof rot[j]);
+        memcpy(pos[j], f->base_pos, sizeof pos[j]);
+    }
+    for (Py_ssize_t i = 0; i < n; i++) {
+        const double *t = f->shift + 3 * i, *o = f->fixed + 9 * i, *b = f->sine + 9 * i, *c = f->versine + 9 * i;
+        for (Py_ssize_t j = 0; j < count; j++) {
+            double *r = rot[j], *p = pos[j], turn[9], next[9];
+            const double qi = f->q[i * k + j0 + j], sq = sin(qi), vq = 1 - cos(qi);
+            for (int a = 0; a < 3; a++)
+                p[a] = p[a] + r[3 * a] * t[0] + r[3 * a + 1] * t[1] + r[3 * a + 2] * t[2];
+            for (int e = 0; e < 9; e++)
+                turn[e] = o[e] + b[e] * sq + c[e] * vq;
+            for (int a = 0; a < 3; a++)
+                for (int col = 0; col < 3; col++)
+                    next[3 * a + col] = r[3 * a] * turn[col] + r[3 * a + 1] * turn[3 + col] + r[3 * a + 2] * turn[6 + col];
+            memcpy(r, next, sizeof next);
+        }
+        for (int e = 0; e < 9; e++) {
+            double *row = f->rot + (9 * i + e) * k + j0;
+            for (Py_ssize_t j = 0; j < count; j++)
+                row[j] = rot[j][e];
+        }
+        for (int a = 0; a < 3; a++) {
+            double *row = f->org + (3 * i + a) * k + j0;
+            for (Py_ssize_t j = 0; j < count; j++)
+                row[j] = pos[j][a];
+        }
+    }
+}
+
+PyDoc_STRVAR(link_frames_doc,
+"link_frames(base_rot, base_pos, fixed, sine, versine, shift, q, rot, org)\n"
+"--\n\n"
+"World rotations and origins of a chain of n links at K samples, written into rot (n, 3, 3, K)\n"
+"and org (n, 3, K).\n\n"
+"base_rot (3, 3) and base_pos (3,): the frame before the first joint; per link the joint's\n"
+"origin O (fixed), O[a]x (sine) and O[a]x^2 (versine), each (n, 3, 3), and its origin's\n"
+"translation (shift, (n, 3)); q (n, K). All C-contiguous float64.");
+
+static PyObject *py_link_frames(PyObject *self, PyObject *args)
+{
+    Py_buffer base_rot = {0}, base_pos = {0}, fixed = {0}, sine = {0}, versine = {0}, shift = {0}, q = {0},
+              rot = {0}, org = {0};
+    (void)self;
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*w*w*:link_frames", &base_rot, &base_pos, &fixed, &sine, &versine,
+                          &shift, &q, &rot, &org))
+        return NULL;
+    PyObject *result = NULL;
+    const Py_ssize_t n = shift.len / (Py_ssize_t)(3 * sizeof(double));
+    const Py_ssize_t k = n ? q.len / (Py_ssize_t)sizeof(double) / n : 0;
+    if (n < 1) {
+        PyErr_SetString(PyExc_ValueError, "need at least 1 link");
+        goto done;
+    }
+    if (check_len(&base_rot, 9, "base_rot") || check_len(&base_pos, 3, "base_pos") ||
+        check_len(&fixed, 9 * n, "fixed") || check_len(&sine, 9 * n, "sine") || check_len(&versine, 9 * n, "versine") ||
+        check_len(&shift, 3 * n, "shift") || check_len(&q, n * k, "q") || check_len(&rot, 9 * n * k, "rot") ||
+        check_len(&org, 3 * n * k, "org"))
+        goto done;
+    const Frames frames = {n, k, base_rot.buf, base_pos.buf, fixed.buf, sine.buf, versine.buf, shift.buf, q.buf,
+                           rot.buf, org.buf};
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t j0 = 0; j0 < k; j0 += TILE)
+        frames_tile(&frames, j0, k - j0 < TILE ? k - j0 : TILE);
+    Py_END_ALLOW_THREADS
+    Py_INCREF(Py_None);
+    result = Py_None;
+done:
+    PyBuffer_Release(&base_rot);
+    PyBuffer_Release(&base_pos);
+    PyBuffer_Release(&fixed);
+    PyBuffer_Release(&sine);
+    PyBuffer_Release(&versine);
+    PyBuffer_Release(&shift);
+    PyBuffer_Release(&q);
+    PyBuffer_Release(&rot);
+    PyBuffer_Release(&org);
+    return result;
+}
+
+/* ---- Python entry points ------------------------------------------------------------------- */
+
 PyDoc_STRVAR(inverse_dynamics_doc,
 "inverse_dynamics(rot, org, qd, qdd, axis, com, mass, inertia, gravity, tau)\n"
 "--\n\n"
@@ -205,12 +308,13 @@ done:
 
 static PyMethodDef methods[] = {
     {"inverse_dynamics", py_inverse_dynamics, METH_VARARGS, inverse_dynamics_doc},
+    {"link_frames", py_link_frames, METH_VARARGS, link_frames_doc},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "_rnea", "The recursive Newton–Euler of workbench.spatial_dynamics in C.",
+    PyModuleDef_HEAD_INIT, "_chain", "The link frames and recursive Newton-Euler of a serial chain in C.",
     -1, methods, NULL, NULL, NULL, NULL,
 };
 
-PyMODINIT_FUNC PyInit__rnea(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__chain(void) { return PyModule_Create(&module); }
