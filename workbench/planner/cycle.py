@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 
 LEG_NAMES = ("loaded leg", "dump", "return leg")
 
-PARALLEL_MIN_GRID = 300
+PARALLEL_MIN_GRID = 700
 """The coarsest grid whose legs :func:`leg_threads` plans at once."""
 
 LEG_THREADS: int | None = None
@@ -119,10 +119,11 @@ def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: Plan
 def leg_threads(request: PlanRequest) -> int:
     """How many legs of the cycle ``request`` are planned at once, each in a thread of its own.
 
-    A leg's solves and inverse dynamics run in C with the GIL released, and on a fine grid they
-    are most of its time: there the legs share the CPUs this process may use. On a coarse grid
-    (below :data:`PARALLEL_MIN_GRID`) a leg is mostly Python, which holds the GIL, and threads
-    would only take turns at it. :data:`LEG_THREADS` overrides the count (a sweep's worker
+    A leg's solves, link frames and inverse dynamics run in C with the GIL released, and on a
+    fine grid they are most of its time: there the legs share the CPUs this process may use. On
+    a coarser grid (below :data:`PARALLEL_MIN_GRID`) a leg is mostly Python, which holds the GIL,
+    and threads would only take turns at it: above all in a drag, where one leg plans a new path
+    and the others only replan. :data:`LEG_THREADS` overrides the count (a sweep's worker
     processes set 1: they are one per CPU already).
     """
     if LEG_THREADS is not None:
