@@ -40,9 +40,8 @@ class Settings:
     mu_cold: float = 100.0
     """Initial duality gap K·μ₀ over |f| from a cold start: start well centred."""
     mu_warm: float = 0.1
-    """The same from a warm start. Measured against 1.0: the truck-loading cycle replanned from its last
-    plan takes 49 Newton steps instead of 57, and the 18 plans of three tasks × grids 200, 1000 ×
-    η₁ 1, 0.5, 0.25 take 2470 instead of 2551, with the same plans."""
+    """The same from a warm start: a warm start is near the optimum, so it starts less centred and
+    closes the gap in fewer steps."""
     balance: float = 0.1
     """σμ·K stays at least this × the dual-residual part of the gap bound."""
     clip_band: float = 1e10
