@@ -142,7 +142,7 @@ def test_the_compiled_link_frames_are_the_numpy_ones():
                 np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-14)
     q = np.zeros((4, 3))
     rots, origins = np.empty((3, 3, 3, 4)), np.empty((3, 3, 3))  # origins one sample short
-    parts = [np.ascontiguousarray(m) for m in zip(*(kinematics._turn_parts(link) for link in robot().links))]
+    parts = [np.ascontiguousarray(m) for m in zip(*(link.turn_parts for link in robot().links))]
     shift = np.array([link.origin_translation for link in robot().links])
     base = robot().base_to_first
     with pytest.raises(ValueError, match="org"):

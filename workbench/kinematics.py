@@ -112,14 +112,6 @@ def _frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return (_compiled_frames if COMPILED else _numpy_frames)(robot, q)
 
 
-def _turn_parts(link: Link) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """O, O[a]× and O[a]×² (3, 3) of a joint with origin rotation O and axis a, so that
-    origin · Rot(a, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues)."""
-    a, o = link.axis, link.origin_rotation
-    skew = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return o, o @ skew, o @ skew @ skew
-
-
 def _numpy_frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_frames` in numpy, on whole rows of K samples: the reference of the compiled form."""
     k, n = q.shape
@@ -130,7 +122,7 @@ def _numpy_frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndar
     for i, link in enumerate(robot.links):
         t = link.origin_translation
         pos = origins[i] = pos + rot[:, 0] * t[0] + rot[:, 1] * t[1] + rot[:, 2] * t[2]
-        fixed, sine, versine = _turn_parts(link)
+        fixed, sine, versine = link.turn_parts
         turn = fixed[:, :, None] + sine[:, :, None] * np.sin(q[:, i]) + versine[:, :, None] * (1 - np.cos(q[:, i]))
         rot = rots[i] = rot[:, :1] * turn[0] + rot[:, 1:2] * turn[1] + rot[:, 2:] * turn[2]
     return rots, origins
@@ -141,7 +133,7 @@ def _compiled_frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.n
     assert EXTENSION is not None, "used only when built"
     k, n = q.shape
     rots, origins = np.empty((n, 3, 3, k)), np.empty((n, 3, k))
-    fixed, sine, versine = (np.ascontiguousarray(m) for m in zip(*(_turn_parts(link) for link in robot.links)))
+    fixed, sine, versine = (np.ascontiguousarray(m) for m in zip(*(link.turn_parts for link in robot.links)))
     shift = np.array([link.origin_translation for link in robot.links], float)
     base = robot.base_to_first
     EXTENSION.link_frames(np.ascontiguousarray(base[:3, :3]), np.ascontiguousarray(base[:3, 3]), fixed, sine, versine,

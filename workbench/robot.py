@@ -109,6 +109,15 @@ class Link:
     com: npt.NDArray[np.float64]
     inertia: npt.NDArray[np.float64]
 
+    @functools.cached_property
+    def turn_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """O, O[a]× and O[a]×² (3, 3) for the origin rotation O and axis a, so that the joint's
+        frame at angle q is origin · Rot(a, q) = O + sin q · O[a]× + (1 − cos q) · O[a]×² (Rodrigues).
+        Kept: the link frames are computed from them many times a plan."""
+        a, o = self.axis, self.origin_rotation
+        skew = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+        return o, o @ skew, o @ skew @ skew
+
 
 @dataclass(frozen=True)
 class RobotModel:
