@@ -1,4 +1,4 @@
-"""Plan time of the full ``truck-loading`` cycle (four joints, three legs), banded beside Clarabel.
+"""Plan time of the full ``truck-loading-no-dig`` cycle (four joints, three legs), banded beside Clarabel.
 
 Usage: python benchmarks/bench_cycle.py [--runs 5] [--grid 1000] [--eta 0.5] [--backends banded,clarabel]
                                         [--profile 0]
@@ -160,10 +160,10 @@ def main() -> None:
     args = parser.parse_args()
     warnings.simplefilter("ignore")  # cvxpy's "solution may be inaccurate": the status column says it
     robot = load_robot()
-    request = load_scenario("truck-loading").updated(grid=args.grid, eta=args.eta)
+    request = load_scenario("truck-loading-no-dig").updated(grid=args.grid, eta=args.eta)
     backends = args.backends.split(",")
     pipeline.plan(request, robot, backend=backends[0])  # warm-up: imports, geometry and kernel caches
-    print(f"truck-loading cycle: 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
+    print(f"truck-loading-no-dig cycle: 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
           f"{request.payload_kg:g} kg; medians of {args.runs} runs (target: banded ≤ {TARGET_S} s)")
     threads = cycle.leg_threads(request)
     print(f"legs planned at once at grid {args.grid}: {threads} (cycle.leg_threads)")

@@ -8,7 +8,7 @@ Two tables, each as medians with compiled/numpy ratios:
   the link frames (computed afresh, ``kinematics._frames``) and of
   :meth:`SpatialDynamics.inverse_dynamics` (the link frames kept from a first call, as the
   planner's repeated calls find them, so the two columns time the recursion and its glue);
-- **whole plans** of the ``truck-loading`` cycle at η₁ 0.5, the chain's C switched on and off
+- **whole plans** of the ``truck-loading-no-dig`` cycle at η₁ 0.5, the chain's C switched on and off
   (``--rounds`` interleaved rounds, so the machine's load falls on both alike): a replan from the last plan at grid
   1000, and a drag step of waypoint 3 (5 mm a step, each plan from the previous, the per-path
   caches emptied before each drag) at the preview grid and the full one.
@@ -62,7 +62,7 @@ def calls_table(samples: list[int], runs: int) -> None:
 
 def plans_table(runs: int, rounds: int, drag_steps: int) -> None:
     robot = load_robot()
-    request = load_scenario("truck-loading").updated(eta=0.5)
+    request = load_scenario("truck-loading-no-dig").updated(eta=0.5)
     previous = pipeline.plan(request, robot)
 
     def from_last() -> float:
@@ -92,7 +92,7 @@ def plans_table(runs: int, rounds: int, drag_steps: int) -> None:
             kinematics.COMPILED = compiled
             for name, case in cases.items():
                 seconds.setdefault((name, compiled), []).append(case())
-    print(f"\nwhole plans of the truck-loading cycle, η₁ 0.5 (s, median of each of {rounds} interleaved rounds)")
+    print(f"\nwhole plans of the truck-loading-no-dig cycle, η₁ 0.5 (s, median of each of {rounds} interleaved rounds)")
     width = 8 * rounds
     print(f"{'case':<32} {'numpy':>{width}} {'compiled':>{width}} {'ratios':>{5 * rounds}}")
     for name in cases:

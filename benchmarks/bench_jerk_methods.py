@@ -2,7 +2,7 @@
 
 Usage: python benchmarks/bench_jerk_methods.py [--runs 3] [--grids 300,1000] [--eta 0.5] [--seeds 3]
 
-For ``lift``, ``lift-to-truck``, each leg of ``truck-loading`` and ``--seeds`` random lift paths (the
+For ``lift``, ``lift-to-truck``, each leg of ``truck-loading-no-dig`` and ``--seeds`` random lift paths (the
 lift's waypoints moved by up to 8 cm, as the tests' random paths), at each grid: per method the
 median wall time of a fresh ``plan()``, its duration, solves, whether it verified, and the
 time-domain jerk peak of the loop's first linearised pass over the limit (the check passes up
@@ -87,7 +87,7 @@ def cases(args, robot):
     lift = load_scenario("lift")
     yield "lift", lift
     yield "lift-to-truck", load_scenario("lift-to-truck")
-    yield "truck-loading", load_scenario("truck-loading")
+    yield "truck-loading-no-dig", load_scenario("truck-loading-no-dig")
     rng = np.random.default_rng(7)
     for k in range(args.seeds):
         yield f"random {k}", lift.updated(waypoints=tuple(map(tuple, random_waypoints(rng))))

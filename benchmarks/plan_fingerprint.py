@@ -1,6 +1,6 @@
 """Durations and energies of a fixed set of plans, to show that a change of the code's layout changed no plan.
 
-The set: the built-in ``lift``, ``lift-to-truck`` and ``truck-loading``, and 20 seeded random planar
+The set: the built-in ``lift``, ``lift-to-truck`` and ``truck-loading-no-dig``, and 20 seeded random planar
 paths (three waypoints, the tip poses of joint angles drawn inside the ranges, each step at most 0.4 rad a joint).
 
     python benchmarks/plan_fingerprint.py --write before.json      # on the old code
@@ -40,7 +40,7 @@ def random_requests(robot, count: int = RANDOM_PATHS, seed: int = SEED):
 def fingerprint() -> dict[str, dict]:
     """name → {status, time_s, energies} of every plan of the set."""
     robot = load_robot()
-    requests = [(name, load_scenario(name).updated(grid=GRID)) for name in ("lift", "lift-to-truck", "truck-loading")]
+    requests = [(name, load_scenario(name).updated(grid=GRID)) for name in ("lift", "lift-to-truck", "truck-loading-no-dig")]
     requests += list(random_requests(robot))
     out = {}
     for name, request in requests:

@@ -1,6 +1,7 @@
-"""A loading cycle about the swing axis: dig in front, swing 90° to a truck, dump, swing back.
+"""A loading cycle about the swing axis without its dig: swing 90° to a truck, dump, swing back.
 
-The built-in ``truck-loading`` scenario has ``[x, y, z, pitch]`` waypoints, so it is planned on
+The built-in ``truck-loading-no-dig`` scenario (the bucket filled at the start; ``truck-loading`` is
+the closed cycle with its dig, ``examples/05_dig_and_load.py``) has ``[x, y, z, pitch]`` waypoints, so it is planned on
 the four-joint machine (swing, boom, arm, bucket), and a ``dump_waypoint``, so it is planned as
 a cycle: the loaded leg, the dump and the empty return, each rest to rest and verified. This
 prints what a cycle yields against η₁ (tonnes per hour; the dynamic effort per tonne falls as the
@@ -17,7 +18,7 @@ from workbench import load_robot, load_scenario, plan
 
 def main() -> None:
     robot = load_robot()
-    cycle = load_scenario("truck-loading").updated(grid=200)
+    cycle = load_scenario("truck-loading-no-dig").updated(grid=200)
     for eta in (1.0, 0.5, 0.25):
         out = plan(cycle.updated(eta=eta), robot)
         if not out.ok:

@@ -21,7 +21,7 @@ RECORDING = Path(__file__).resolve().parent / "recordings" / "truck-loading-slow
 def main() -> None:
     arm = load_robot()
     run = read_recording(RECORDING, load_machine())
-    request = load_scenario("truck-loading").updated(eta=1.0, grid=200, limit_set="machine").validate()
+    request = load_scenario("truck-loading-no-dig").updated(eta=1.0, grid=200, limit_set="machine").validate()
     report = score_run(run, request, arm).document()
     print(f"score {report['score']:.1f}: {report['operator_time_s']:.2f} s against {report['optimal_time_s']:.2f} s "
           f"on the same path ({report['time_lost_s']:.2f} s lost)")

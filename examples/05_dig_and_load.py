@@ -1,6 +1,6 @@
 """The closed cycle with the dig: cut loam, swing to the truck, dump, swing back to where the dig began.
 
-The built-in ``dig-and-load`` scenario starts with a digging stroke (``dig_waypoint``): the soil resists the
+The built-in ``truck-loading`` scenario starts with a digging stroke (``dig_waypoint``): the soil resists the
 teeth by the earthmoving equation and the bucket fills with what they sweep, so what a cycle loads, its
 tonnes per hour and the passes that fill the truck follow from the cut. This prints them per soil, under
 the paper's limits and under the machine's own, and what a soil too strong for the machine gets: a refusal
@@ -16,7 +16,7 @@ from workbench import load_robot, load_scenario, plan
 
 def main() -> None:
     robot = load_robot()
-    cycle = load_scenario("dig-and-load").updated(grid=200)
+    cycle = load_scenario("truck-loading").updated(grid=200)
     for limit_set, eta in (("paper", 0.5), ("machine", 1.0)):
         for soil in ("loose-sand", "loam"):
             out = plan(cycle.updated(soil=soil, limit_set=limit_set, eta=eta), robot)

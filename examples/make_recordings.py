@@ -17,7 +17,7 @@ of that in its loaded phase; the second is flagged for the bucket's jerk around 
 third has lost 25 %.
 
 Run: python examples/make_recordings.py   (then e.g. ``workbench score
-examples/recordings/truck-loading-slow-hold.csv --scenario truck-loading --limits machine``)
+examples/recordings/truck-loading-slow-hold.csv --scenario truck-loading-no-dig --limits machine``)
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ def write(path: Path, t: np.ndarray, q: np.ndarray, joints: tuple[str, ...], see
 
 def main() -> None:
     HERE.mkdir(exist_ok=True)
-    t, q, joints = planned("truck-loading")
+    t, q, joints = planned("truck-loading-no-dig")
     wall, motion = held(1.3 * t, at=3.0, hold=1.0, ramp=0.5)
     write(HERE / "truck-loading-slow-hold.csv", wall, resampled(1.3 * t, q, motion), joints, seed=1)
     clock = np.arange(0.0, 1.2 * t[-1], 1 / RATE_HZ)

@@ -1,7 +1,7 @@
 """Writes the lever-driven example recordings in ``examples/recordings/``: runs driven through the workbench's
 own recorder (the Score tab's "Record a run"), in-process, with a scripted sequence of lever commands.
 
-The workbench is started on ``truck-loading`` under the machine's limits; each run starts at the plan's
+The workbench is started on ``truck-loading-no-dig`` under the machine's limits; each run starts at the plan's
 start pose and is stepped at 50 Hz by the same drive the page's levers move (velocity and acceleration
 limits, the URDF ranges); each lever is set again every 0.5 s, as a trainee holding it would, so the
 dead-man does not spring it back. The script is a loading cycle by hand: curl and lift out of the trench,
@@ -13,7 +13,7 @@ trench, all levers released at the end.
   trainee waiting for the truck's driver).
 
 Run: python examples/record_with_levers.py   (then e.g. ``workbench score
-examples/recordings/levers-cycle.csv --scenario truck-loading --limits machine``)
+examples/recordings/levers-cycle.csv --scenario truck-loading-no-dig --limits machine``)
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ RUNS = {
 
 
 def main() -> None:
-    request = load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0)
+    request = load_scenario("truck-loading-no-dig").updated(grid=100, limit_set="machine", eta=1.0)
     server, workbench = start_workbench(request, port=0, analysis=False)
     try:
         if not (workbench.wait_published(1, 120.0) and workbench.wait_idle(120.0)):

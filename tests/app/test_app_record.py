@@ -28,7 +28,7 @@ def recomputed(samples):
 
 @pytest.fixture
 def workbench_at_truck(make_workbench):
-    return make_workbench(load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0))
+    return make_workbench(load_scenario("truck-loading-no-dig").updated(grid=100, limit_set="machine", eta=1.0))
 
 
 def test_a_driven_run_is_sampled_within_the_limits_and_scored_when_it_stops(workbench_at_truck):

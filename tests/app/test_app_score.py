@@ -22,7 +22,7 @@ from workbench.task.scenario import load_scenario
 @pytest.fixture(scope="module")
 def cycle(robot):
     """The task the workbench shows and its time-optimal plan (the run the tests change)."""
-    request = load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0)
+    request = load_scenario("truck-loading-no-dig").updated(grid=100, limit_set="machine", eta=1.0)
     outcome = plan(request, robot)
     assert outcome.ok, outcome.message
     return request, outcome

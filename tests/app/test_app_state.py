@@ -23,7 +23,7 @@ def test_scenarios_become_spatial_and_edits_move_waypoints_in_3d():
 
 
 def test_a_cycle_keeps_its_dump_waypoint_through_inserts_and_removals():
-    cycle = load_scenario("truck-loading")  # 8 waypoints, dump at 3 (0-based)
+    cycle = load_scenario("truck-loading-no-dig")  # 8 waypoints, dump at 3 (0-based)
     wider, k = st.insert_waypoint(cycle, 0)
     assert k == 1 and wider.dump_waypoint == 4 and wider.waypoints[4] == cycle.waypoints[3]
     after, _ = st.insert_waypoint(cycle, 5)

@@ -26,7 +26,7 @@ def test_the_refused_segment_of_a_cycle_is_on_its_legs_curve(robot):
     from workbench.planner.pipeline import plan
     from workbench.task.scenario import load_scenario
 
-    cycle = load_scenario("truck-loading").updated(grid=100)
+    cycle = load_scenario("truck-loading-no-dig").updated(grid=100)
     outcome = plan(move_waypoint(cycle, 5, 0.4, 1.87, 0.75), robot)
     assert outcome.status is PlanStatus.UNREACHABLE and outcome.segment == 4 and len(outcome.legs) == 3
     assert "truck's left side" in outcome.message

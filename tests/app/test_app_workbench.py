@@ -191,12 +191,12 @@ def test_while_dragging_only_previews_redraw_the_plots(make_workbench, lift_requ
 
 
 def test_a_loading_cycle_is_shown_whole(make_workbench):
-    """truck-loading: the three legs' curves are drawn in their colours, one after the other; playback runs
+    """truck-loading-no-dig: the three legs' curves are drawn in their colours, one after the other; playback runs
     over the joined clock (the cycle time) and the readout has the cycle's time, t/h and energy per tonne."""
     from workbench.outputs.look import LEG_COLORS
     from workbench.task.scenario import load_scenario
 
-    wb = make_workbench(load_scenario("truck-loading").updated(grid=100))
+    wb = make_workbench(load_scenario("truck-loading-no-dig").updated(grid=100))
     view = wb.view
     assert wb.fault is None and view is not None
     cycle = view.outcome.cycle

@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_ctrl_c_while_a_plan_is_under_way_stops_cleanly(tmp_path):
     # A cycle on a fine grid: its first plans (the coarse one, then the full one with its references) take seconds.
     scenario = tmp_path / "fine.json"
-    scenario.write_text(json.dumps(load_scenario("truck-loading").updated(grid=4000).to_dict()))
+    scenario.write_text(json.dumps(load_scenario("truck-loading-no-dig").updated(grid=4000).to_dict()))
     proc = subprocess.Popen([sys.executable, "-m", "workbench", "serve", "--port", "0", "--scenario", str(scenario)],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()

@@ -25,7 +25,7 @@ from workbench.task.scenario import load_scenario  # noqa: E402
 
 @pytest.fixture(scope="module")
 def app():
-    request = load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0)
+    request = load_scenario("truck-loading-no-dig").updated(grid=100, limit_set="machine", eta=1.0)
     with served(request) as (server, workbench):
         yield server, workbench
 

@@ -1,6 +1,6 @@
 """The workbench in 3D, driven in a real headless browser (Debian chromium through Playwright).
 
-The loaded leg of ``truck-loading`` (dig in the trench in front, lift while swinging 90° to the
+The loaded leg of ``truck-loading-no-dig`` (dig in the trench in front, lift while swinging 90° to the
 truck beside the machine) as one motion: the truck and the ground are drawn, a waypoint dragged
 sideways (its gizmo's y arrow) changes the swing's trace in the plots, and a waypoint moved into
 the truck's side is refused with the clearance message while the last good plan stays on screen.
@@ -52,7 +52,7 @@ SIDEWAYS = 2
 
 @pytest.fixture(scope="module")
 def app():
-    cycle = load_scenario("truck-loading")
+    cycle = load_scenario("truck-loading-no-dig")
     request = cycle.updated(waypoints=cycle.waypoints[:4], dump_waypoint=None, grid=100)  # the loaded leg alone
     with served(request) as (server, workbench):
         assert workbench.fault is None, workbench.fault

@@ -34,7 +34,7 @@ def project(camera: dict, points: np.ndarray, aspect: float) -> np.ndarray:
 
 @pytest.mark.parametrize("aspect", [1.0, 840 / 900, 1.6])
 def test_a_work_site_is_framed_whole_and_not_loosely(aspect):
-    request = spatial_request(load_scenario("truck-loading").updated(grid=100))
+    request = spatial_request(load_scenario("truck-loading-no-dig").updated(grid=100))
     out = plan(request, machine_of(robot()))
     assert out.ok, out.message
     points = scene_points(plan_view(out, machine_of(robot())), request.scene)

@@ -63,8 +63,8 @@ def test_bench_cycle_prints_a_verified_cycle_cold_warm_and_from_the_last_and_whe
 def test_bench_jerk_methods_prints_both_methods_per_task_and_the_lift_stage_table():
     out = run("bench_jerk_methods.py", "--grids", "60", "--runs", "1", "--seeds", "1")
     rows = [line.split() for line in out.splitlines() if line.split()[:1] in (["lift"], ["lift-to-truck"],
-                                                                             ["truck-loading"], ["random"])]
-    assert [row[0] for row in rows] == ["lift", "lift-to-truck", "truck-loading", "random"]
+                                                                             ["truck-loading-no-dig"], ["random"])]
+    assert [row[0] for row in rows] == ["lift", "lift-to-truck", "truck-loading-no-dig", "random"]
     assert all(row[5] == "True" and row[10] == "True" for row in rows if row[0] != "random")  # both verified
     stages = out[out.index("where a fresh lift plan's time goes"):].splitlines()
     assert [line.split()[0] for line in stages[2:4]] == ["scp", "tangent"]

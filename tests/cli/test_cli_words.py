@@ -27,15 +27,15 @@ def option_help(text: str, option: str) -> str:
 
 
 def test_a_cycles_energy_per_tonne_has_its_unit():
-    """``plan --scenario truck-loading`` prints the energy per tonne in s/t (the effort measure is in seconds),
+    """``plan --scenario truck-loading-no-dig`` prints the energy per tonne in s/t (the effort measure is in seconds),
     the same figure the planner's cycle metrics hold."""
     from workbench.planner.pipeline import plan
     from workbench.task.scenario import load_scenario
 
-    code, out, err = run_cli("plan", "--scenario", "truck-loading", "--grid", "100")
+    code, out, err = run_cli("plan", "--scenario", "truck-loading-no-dig", "--grid", "100")
     assert code == 0, err
     printed = float(re.search(r"energy (\d+\.\d+) s/t \(effort\)", out).group(1))
-    outcome = plan(load_scenario("truck-loading").updated(grid=100), robot())
+    outcome = plan(load_scenario("truck-loading-no-dig").updated(grid=100), robot())
     assert printed == pytest.approx(outcome.cycle.energy_per_tonne, abs=5e-4)
     assert not re.search(r"\d/t", out.replace(" s/t", "").replace(" kJ/t", ""))  # no figure per tonne without a unit
 

@@ -61,7 +61,7 @@ def test_exported_replay_opens_from_disk_and_the_excavator_moves(tmp_path):
 
 
 def test_a_loading_cycle_replays_every_leg_and_frame():
-    """The truck-loading cycle (four joints, three legs on one clock) records one pose per frame: the
+    """The truck-loading-no-dig cycle (four joints, three legs on one clock) records one pose per frame: the
     recording grows by about the same amount per extra frame."""
     from _core import robot
 
@@ -69,7 +69,7 @@ def test_a_loading_cycle_replays_every_leg_and_frame():
     from workbench.planner.pipeline import plan
     from workbench.task.scenario import load_scenario
 
-    out = plan(load_scenario("truck-loading").updated(grid=100), robot())
+    out = plan(load_scenario("truck-loading-no-dig").updated(grid=100), robot())
     assert out.ok and len(out.legs) == 3, out.message
     dump = out.legs[1].samples.q
     assert np.degrees(dump[[0, -1], 0]) == pytest.approx([90.0, 90.0])  # the truck is 90° to the left
@@ -101,7 +101,7 @@ def recording(html: str) -> tuple[list, list[bytes]]:
 
 
 def test_the_replay_draws_what_the_workbench_shows():
-    """truck-loading's replay, decoded: the truck's and the dig area's boxes, a barrel and a rod per hydraulic
+    """truck-loading-no-dig's replay, decoded: the truck's and the dig area's boxes, a barrel and a rod per hydraulic
     cylinder (its barrel recoloured by its pressure), and the path in the three legs' colours."""
     from _core import robot
 
@@ -111,7 +111,7 @@ def test_the_replay_draws_what_the_workbench_shows():
     from workbench.planner.pipeline import plan
     from workbench.task.scenario import load_scenario
 
-    request = load_scenario("truck-loading").updated(grid=100)
+    request = load_scenario("truck-loading-no-dig").updated(grid=100)
     out = plan(request, robot())
     assert out.ok, out.message
     messages, buffers = recording(replay_html(out, robot(), fps=2.0))

@@ -171,11 +171,11 @@ def test_plan_refuses_an_existing_bag_before_planning(tmp_path, existing):
 
 
 def test_a_loading_cycles_bag_holds_the_four_joints_on_one_clock(tmp_path):
-    """The truck-loading cycle's joined samples (swing first; torques laid out by column by the spatial
+    """The truck-loading-no-dig cycle's joined samples (swing first; torques laid out by column by the spatial
     dynamics) read back number for number."""
     from workbench.task.scenario import load_scenario
 
-    cycle = plan(load_scenario("truck-loading").updated(grid=GRID), robot())
+    cycle = plan(load_scenario("truck-loading-no-dig").updated(grid=GRID), robot())
     assert cycle.ok and cycle.robot.joint_names[0] == "swing_joint", cycle.message
     path = tmp_path / "cycle"
     write_bag(path, bag_records(cycle, cycle.robot.joint_names))

@@ -39,7 +39,7 @@ def test_the_grid_dynamics_are_per_payload_and_grid():
     assert len(caches.on_grid(robot(), path, 50, 0.0).s) == 51
 
 
-@pytest.mark.parametrize("scenario", ["lift", "truck-loading"])
+@pytest.mark.parametrize("scenario", ["lift", "truck-loading-no-dig"])
 def test_plans_from_the_caches_equal_plans_without_them(scenario, monkeypatch):
     """A session's replans (payload, η₁, then a moved waypoint) with everything kept equal the same
     requests planned with every cache emptied first, to rounding."""

@@ -1,4 +1,4 @@
-"""The loading cycle (workbench/planner/cycle.py) on the built-in ``truck-loading``: both back ends
+"""The loading cycle (workbench/planner/cycle.py) on the built-in ``truck-loading-no-dig``: both back ends
 plan it verified and agree, its metrics add up, the legs join at rest, the joined verification is a
 fresh one of the joined samples, the trade-off over η₁ is monotone, and bad cycles are refused by name.
 
@@ -25,7 +25,7 @@ SLACK = 1e-3  # the convex loop stops when the cost settles to 0.1 %
 
 
 def truck_loading(grid: int = GRID, **changes):
-    return load_scenario("truck-loading").updated(grid=grid, **changes)
+    return load_scenario("truck-loading-no-dig").updated(grid=grid, **changes)
 
 
 @functools.lru_cache(maxsize=None)
@@ -158,7 +158,7 @@ def test_a_bad_dump_waypoint_is_refused_by_name(dump):
 
 
 def test_a_cycle_without_room_for_a_return_is_refused_by_name():
-    wps = load_scenario("truck-loading").waypoints
+    wps = load_scenario("truck-loading-no-dig").waypoints
     out = plan(truck_loading(waypoints=wps[:5], dump_waypoint=3), robot())  # the dump's end is the last waypoint
     assert out.status is PlanStatus.INVALID_INPUT and out.message.startswith("dump_waypoint:"), out.message
 

@@ -18,7 +18,7 @@ from workbench.task.scenario import load_scenario
 
 @pytest.fixture(scope="module")
 def request_():
-    return load_scenario("dig-and-load").updated(grid=200)
+    return load_scenario("truck-loading").updated(grid=200)
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,7 @@ def test_editing_keeps_the_cycle_closed_and_its_dig(request_):
 
 def test_the_trajectory_file_and_summary_name_the_dig(tmp_path):
     out = tmp_path / "cycle.json"
-    code, stdout, err = run_cli("plan", "--scenario", "dig-and-load", "--grid", "200", "--out", out)
+    code, stdout, err = run_cli("plan", "--scenario", "truck-loading", "--grid", "200", "--out", out)
     assert code == 0, err
     doc = json.loads(out.read_text())
     legs = doc["cycle"]["legs"]

@@ -40,7 +40,7 @@ def assert_first_passes_verify(runs):
         assert 0.9 < ver.ratios["jerk"].max() <= 1.001
 
 
-@pytest.mark.parametrize("scenario", ["lift", "lift-to-truck", "truck-loading"])
+@pytest.mark.parametrize("scenario", ["lift", "lift-to-truck", "truck-loading-no-dig"])
 def test_the_first_pass_verifies_on_the_built_in_tasks(monkeypatch, scenario):
     runs = first_pass_checks(monkeypatch)
     out = plan(load_scenario(scenario).updated(jerk_method="tangent", grid=1000, eta=0.5), robot())
@@ -111,7 +111,7 @@ def test_banded_and_clarabel_agree_on_tangent_plans(seed):
 
 
 def test_tangent_plans_are_within_half_a_percent_of_the_scp_loops():
-    for scenario in ("lift", "truck-loading"):
+    for scenario in ("lift", "truck-loading-no-dig"):
         request = load_scenario(scenario).updated(grid=1000, eta=0.5)
         tangent, loop = plan(request.updated(jerk_method="tangent"), robot()), plan(request, robot())
         assert tangent.ok and loop.ok

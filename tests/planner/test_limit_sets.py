@@ -1,6 +1,6 @@
 """The limit sets (``limit_set``): the paper's Table 3 and the machine's own limits. How a request names one,
 what the machine set holds (and what it leaves to the hydraulics), scenario and trajectory files carrying
-it, bad names refused, the truck-loading cycle under both sets against the field's cycle times, the sweep
+it, bad names refused, the truck-loading-no-dig cycle under both sets against the field's cycle times, the sweep
 and the workbench under the machine set."""
 
 import csv
@@ -97,7 +97,7 @@ def test_the_machine_set_needs_the_hydraulics_and_the_cli_refuses_it_without(tmp
 def test_the_machine_set_has_no_table_3_caps_and_the_descriptions_own_figures(machine):
     robot = load_machine() if machine else load_robot()
     names = robot.joint_names
-    request = load_scenario("truck-loading" if machine else "lift")
+    request = load_scenario("truck-loading-no-dig" if machine else "lift")
     paper = request.joint_limits(robot.limits, names)
     table3 = robot.limits.for_gravity("included")
     for kind in (*table3.KINDS, "lower", "upper"):  # the paper's set is what it always was
@@ -151,9 +151,9 @@ def test_the_jerk_bounds_are_the_full_speeds_over_the_valves_response_squared():
 
 @pytest.fixture(scope="module")
 def cycles():
-    """``truck-loading --eta 1`` at grid 1000 under each set (the two whole-cycle plans of this module)."""
+    """``truck-loading-no-dig --eta 1`` at grid 1000 under each set (the two whole-cycle plans of this module)."""
     robot = load_robot()
-    request = load_scenario("truck-loading").updated(eta=1.0)
+    request = load_scenario("truck-loading-no-dig").updated(eta=1.0)
     return {ls: plan(request.updated(limit_set=ls), robot) for ls in LIMIT_SETS}
 
 

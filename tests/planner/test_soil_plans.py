@@ -98,7 +98,7 @@ def test_a_soil_too_strong_to_cut_is_refused_naming_the_soil_and_the_joint(dig, 
     assert code == 2 and "soil 'clay' cannot be cut" in err and "relief pressure" in err
 
 
-@pytest.mark.parametrize(("scenario", "needs"), [("lift", "dig area"), ("truck-loading", "cut by a dig")])
+@pytest.mark.parametrize(("scenario", "needs"), [("lift", "dig area"), ("truck-loading-no-dig", "cut by a dig")])
 def test_soil_needs_a_dig_area_and_a_path_or_a_dig_that_cuts_it(scenario, needs):
     with pytest.raises(RequestError, match=needs):
         load_scenario(scenario).updated(soil="loam").validate()

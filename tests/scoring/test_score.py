@@ -1,6 +1,6 @@
 """``workbench score``: a recorded run against the optimum on its own path.
 
-The runs are the planner's own verified cycle (``truck-loading``, the machine's limits, grid 200)
+The runs are the planner's own verified cycle (``truck-loading-no-dig``, the machine's limits, grid 200)
 written by ``workbench plan --csv/--out/--bag`` and then changed the way an operator's run differs
 from it: slowed uniformly, held still for a while, jabbed, sampled with encoder noise. What each
 change must do to the score is known from the change alone (a copy slowed ×1.2 has lost 20 %).
@@ -25,7 +25,7 @@ from workbench.scoring.run_motion import smoothed
 from workbench.task.scenario import load_scenario, parse_scenario
 
 GRID = 200
-SCENARIO = ("--scenario", "truck-loading", "--limits", "machine", "--grid", str(GRID))
+SCENARIO = ("--scenario", "truck-loading-no-dig", "--limits", "machine", "--grid", str(GRID))
 LEG_TICKS = 3 * 0.01 + 1e-9
 """How much longer a cycle's joined samples can run than its legs' durations (s): a 100 Hz tick per leg."""
 VIOLATION_KINDS = {"velocity", "acceleration", "jerk", "effort", "pressure", "pump_flow", "pump_power", "clearance"}
@@ -44,7 +44,7 @@ def planned(tmp_path_factory):
 
 
 def request():
-    return load_scenario("truck-loading").updated(eta=1.0, grid=GRID, limit_set="machine").validate()
+    return load_scenario("truck-loading-no-dig").updated(eta=1.0, grid=GRID, limit_set="machine").validate()
 
 
 def score(t, q, phases=None):
@@ -436,7 +436,8 @@ def test_a_bag_without_joint_states_is_refused(tmp_path):
 @pytest.mark.parametrize("labels, words", [
     (["loaded", "dump", "loaded"], ["'loaded' again"]),
     (["return", "loaded", "loaded"], ["'loaded' after 'return'"]),
-    (["loaded", "dig", "dig"], ["'dig' is not one of"]),
+    (["loaded", "dig", "dig"], ["'dig' after 'loaded'", "dig → loaded → dump → return"]),
+    (["loaded", "haul", "haul"], ["'haul' is not one of dig, loaded, dump, return"]),
 ])
 def test_a_bad_phase_column_is_refused_by_row(planned, labels, words):
     _, _, t, q = planned
@@ -630,7 +631,7 @@ def test_a_run_whose_tip_passes_near_the_swing_axis_is_refused_naming_when(tmp_p
     lines = ["t," + ",".join(f"q_{name}" for name in MACHINE_JOINT_NAMES)]
     lines += [f"{ti:.2f}," + ",".join(f"{v:.6f}" for v in qi) for ti, qi in zip(t, q)]
     path.write_text("\n".join(lines) + "\n")
-    code, _, err = run_cli("score", path, "--scenario", "truck-loading", "--grid", str(GRID))
+    code, _, err = run_cli("score", path, "--scenario", "truck-loading-no-dig", "--grid", str(GRID))
     assert code == 2, err
     assert "Traceback" not in err and "internal error" not in err
     pose = machine_tip_pose(machine_of(robot()), q)

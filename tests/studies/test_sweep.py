@@ -84,7 +84,7 @@ def test_flat_tradeoff_is_reported():
 def cycle_rows():
     from workbench.task.scenario import load_scenario
 
-    base = load_scenario("truck-loading").updated(grid=60)
+    base = load_scenario("truck-loading-no-dig").updated(grid=60)
     return sweep.run_sweep(base, [0.0, 70.0], [0.25, 1.0], workers=1)
 
 
@@ -118,7 +118,7 @@ def test_the_manual_cycle_drives_each_leg_and_returns_empty(cycle_rows):
     manual = {r["payload_kg"]: r for r in cycle_rows if r["method"] == "manual"}
     assert set(manual) == {0.0, 70.0} and all(r["verified"] and r["cycle"] for r in manual.values())
     machine = machine_of(load_robot())
-    legs = cycle_legs(load_scenario("truck-loading").validate(machine.joint_names))
+    legs = cycle_legs(load_scenario("truck-loading-no-dig").validate(machine.joint_names))
     times = [manual_operation(joint_path(machine, np.array(leg.waypoints)), leg.joint_limits(
         machine.limits, machine.joint_names)).duration for leg in legs]  # each leg on its own
     for r in manual.values():
@@ -154,7 +154,7 @@ def test_a_single_paths_rows_have_no_cycle_columns():
 def test_sweep_command_on_the_truck_loading_cycle_in_two_processes_plans_what_one_plans(tmp_path):
     from workbench.task.scenario import load_scenario
 
-    code, stdout, stderr = run_cli("sweep", "--scenario", "truck-loading", "--payloads", "70", "--etas", "1",
+    code, stdout, stderr = run_cli("sweep", "--scenario", "truck-loading-no-dig", "--payloads", "70", "--etas", "1",
                                    "--grid", "60", "--workers", "2", "--out", str(tmp_path))
     assert code == 0, stderr
     rows = {r["method"]: r for r in csv.DictReader((tmp_path / "sweep.csv").open())}
@@ -162,7 +162,7 @@ def test_sweep_command_on_the_truck_loading_cycle_in_two_processes_plans_what_on
     assert rows["optimal"]["verified"] == "True" and float(rows["optimal"]["tonnes_per_hour"]) > 0
     assert float(rows["manual"]["cycle_time_s"]) > float(rows["optimal"]["cycle_time_s"])
     assert "Loading-cycle trade-off" in stdout
-    here = sweep.run_sweep(load_scenario("truck-loading").updated(grid=60), [70.0], [1.0], workers=1,
+    here = sweep.run_sweep(load_scenario("truck-loading-no-dig").updated(grid=60), [70.0], [1.0], workers=1,
                            progress=io.StringIO())
     assert [r["method"] for r in here] == [r["method"] for r in csv.DictReader((tmp_path / "sweep.csv").open())]
     for row in here:  # the same plans (the CSV's numbers as written), whichever process made them

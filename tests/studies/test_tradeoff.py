@@ -113,10 +113,10 @@ def test_heavier_loads_take_longer_below_eta_1():
 
 @functools.lru_cache(maxsize=None)
 def cycle_front(payload_kg: float) -> Front:
-    """The truck-loading cycle's front at ``payload_kg`` (grid 60, the real planner), three η₁."""
+    """The truck-loading-no-dig cycle's front at ``payload_kg`` (grid 60, the real planner), three η₁."""
     from workbench.task.scenario import load_scenario
 
-    request = load_scenario("truck-loading").updated(grid=60, payload_kg=payload_kg)
+    request = load_scenario("truck-loading-no-dig").updated(grid=60, payload_kg=payload_kg)
     return compute_front(request, lambda r: plan(r, robot()), etas=(0.25, 0.5, 1.0))
 
 

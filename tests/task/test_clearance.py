@@ -201,7 +201,7 @@ def test_truck_loading_is_clear_and_a_low_return_through_the_trucks_side_is_refu
     from workbench.model.robot import machine_of
     from workbench.planner.cycle import cycle_legs
 
-    request = load_scenario("truck-loading")
+    request = load_scenario("truck-loading-no-dig")
 
     machine = machine_of(robot)
     for leg in cycle_legs(request):

@@ -96,7 +96,7 @@ def third_derivative_roughness(path) -> np.ndarray:
 def test_the_joint_paths_third_derivative_has_no_kinks_of_the_arc_length(seed):
     """q''' enters the planned jerk as q'''·ṡ³. Between waypoints the curve is smooth, so from one of
     the joint spline's 2000 intervals to the next q''' changes by a few per cent of its range at
-    most. (A piecewise linear u(s) put kinks into it: on the truck-loading path q''' jumped by more
+    most. (A piecewise linear u(s) put kinks into it: on the truck-loading-no-dig path q''' jumped by more
     than its whole range.) Planar and turned waypoints, seeded."""
     from workbench.model.robot import load_machine
 

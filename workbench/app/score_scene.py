@@ -20,7 +20,7 @@ from workbench.outputs.look import load_urdf
 
 GHOST_COLOR = (0.20, 0.60, 1.00, 0.45)
 """The optimum's machine: light blue, translucent."""
-PHASE_COLORS = {"loaded": (217, 95, 2), "dump": (117, 112, 179), "return": (27, 158, 119), "path": (31, 120, 180)}
+PHASE_COLORS = {"dig": (140, 90, 40), "loaded": (217, 95, 2), "dump": (117, 112, 179), "return": (27, 158, 119), "path": (31, 120, 180)}
 VIOLATION_COLOR = (230, 30, 40)
 ROOT = "/score"
 

@@ -178,6 +178,10 @@ class SoilCut:
         volume = np.minimum(np.concatenate([[0.0], np.cumsum(swept)]), self.capacity_m3)
         return volume * self.density_kg_m3(robot)
 
+    def depth_m(self, robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Depth (K,) of the teeth below the soil's surface (m, 0 out of it) at joint angles q (K, n)."""
+        return self.region.depth(bucket_point(robot, np.atleast_2d(np.asarray(q, float)), robot.tip))
+
     def density_kg_m3(self, robot: RobotModel) -> float:
         """The soil's density (kg/m³): its unit weight over the robot's gravity."""
         return self.soil.unit_weight_n_m3 / float(np.linalg.norm(robot.gravity))

@@ -97,7 +97,7 @@ def score_text(doc: dict[str, Any]) -> str:
     lines: list[str] = []
     lost = doc["time_lost_fraction"]
     lines.append(f"score {doc['score']:.1f}: run {doc['operator_time_s']:.2f} s, optimum on its path "
-                 f"{doc['optimal_time_s']:.2f} s, lost {doc['time_lost_s']:.2f} s"
+                 f"{doc['optimal_time_s']:.2f} s, lost {signed(doc['time_lost_s'])} s"
                  + ("" if lost is None else f" ({100 * lost:.1f} %)"))
     for p in doc["phases"]:
         lines.append(f"  {p['name']:8s} {p['start_s']:7.2f}–{p['end_s']:7.2f} s: run {p['operator_time_s']:6.2f} s, "
@@ -105,6 +105,8 @@ def score_text(doc: dict[str, Any]) -> str:
     for v in doc["violations"]:
         what = f"{v['ratio']:.2f} × its limit" if v["ratio"] is not None else f"clearance {v['clearance_m']:+.3f} m"
         lines.append(f"  broke {v['kind']} of {v['joint']} at t = {v['t_s']:.2f} s ({what})")
+    if doc.get("fill_kg") is not None:
+        lines.append(f"  the dig filled the bucket with {doc['fill_kg']:.1f} kg of {doc['request']['soil']}")
     lines.append(f"  path followed to {doc['path_error_mm']:.3f} mm")
     so = doc["scenario_optimum"]
     if so is not None and so["time_s"] is not None:

@@ -22,13 +22,13 @@ from workbench.planner.problem import JerkModel, PlanningProblem, PowerModel, So
 
 CLARABEL_SETTINGS = {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 200,
                      # Linear-system refinement to 1e-10, looser than Clarabel's 1e-13 relative, 1e-12 absolute:
-                     # with those, the truck-loading cycle's linearised passes at grid 1000 stalled
+                     # with those, the truck-loading-no-dig cycle's linearised passes at grid 1000 stalled
                      # (InsufficientProgress, the primal residual rising to 7e-4); with these they solve.
                      "iterative_refinement_reltol": 1e-10, "iterative_refinement_abstol": 1e-10}
 CLARABEL_RETRY_SETTINGS: dict[str, float] = {}
 """What a solve that stalls with :data:`CLARABEL_SETTINGS` is tried again with: Clarabel's own defaults,
 with which the linearised passes that stop making progress (seen at grid 1000 on the lift and on the
-truck-loading cycle) end, if only as ``optimal_inaccurate`` (the time-domain check decides)."""
+truck-loading-no-dig cycle) end, if only as ``optimal_inaccurate`` (the time-domain check decides)."""
 
 
 def _b_maps(n: int, ds: np.ndarray, beta: float) -> tuple[sp.csr_matrix, sp.csr_matrix]:

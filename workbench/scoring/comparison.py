@@ -9,6 +9,11 @@ scene is left out of these plans, since the path is the operator's and the optim
 the run's clearance from the scene is measured and reported instead. So the time lost is the
 operator's timing alone. The optimum on the scenario's own waypoints prices the path chosen.
 
+A task that cuts soil scores a run that starts with its dig (:mod:`workbench.scoring.phases`). The
+run's joint loads in the dig hold the soil's resistance and the bucket filling along the run's own
+cut; the loaded leg and the dump carry the scenario's payload and that fill, and the optimum of each
+phase is planned with the same loads (its dig on the scene's ground alone, where the soil is).
+
 The report (:meth:`Score.document`, format :data:`SCORE_FORMAT`) holds the times per phase,
 the limits the run broke, the energies, RMS jerk, clearance, tonnes per hour and energy per
 tonne of run and optimum, the path's reproduction error and the request used. The score is
@@ -29,17 +34,19 @@ from workbench.model.dynamics import dynamics_of
 from workbench.model.hydraulic_state import hydraulic_state
 from workbench.model.kinematics import PlanarArm, machine_tip_pose, tip_pose
 from workbench.model.robot import RobotModel, has_swing, machine_of, planar_arm_of
+from workbench.model.soil import SoilCut
 from workbench.planner.objective import energy_measures
 from workbench.planner.outcome import PlanOutcome, PlanStatus
 from workbench.planner.pipeline import plan
 from workbench.planner.trajectory import Samples
 from workbench.scoring.followed_path import FollowedPath, curve_through, deviation, follow
-from workbench.scoring.phases import Phase, found_phases, labelled_phases, turning_points
+from workbench.scoring.phases import DIG_PHASE, LateDig, Phase, found_phases, labelled_phases, turning_points
 from workbench.scoring.recording import Recording, UniformRun, uniform
 from workbench.scoring.run_motion import (
     FINDING_TOLERANCE,
     POLYORDER,
     WINDOWS_S,
+    Carried,
     Finding,
     RunMotion,
     findings,
@@ -51,6 +58,7 @@ from workbench.task.clearance import STEP_M, ClearanceReport, clearance_of_confi
 from workbench.task.curves import PathError
 from workbench.task.request import PlanRequest
 from workbench.task.spatial_path import MIN_SWING_RADIUS_M
+from workbench.task.worksite import Scene
 
 SCORE_FORMAT = "excavator-workbench/score@1"
 PENALTY = 5.0
@@ -125,6 +133,7 @@ class Score:
         run: the run on its uniform clock.
         robot: the model of the run (the arm, or the machine with its swing).
         motion: the run's smoothed motion, torques and hydraulics.
+        carried: what the bucket carried at each sample (the payload, and in a dig the soil).
         phases: each phase beside its optimum.
         findings: the limits the run broke.
         clearance: the run's clearance from the scene, or None without a scene.
@@ -137,6 +146,7 @@ class Score:
     run: UniformRun
     robot: RobotModel
     motion: RunMotion
+    carried: Carried
     phases: tuple[PhaseScore, ...]
     findings: tuple[Finding, ...]
     clearance: ClearanceReport | None
@@ -153,6 +163,19 @@ class Score:
     @property
     def time_lost_s(self) -> float:
         return self.operator_time_s - self.optimal_time_s
+
+    @property
+    def fill_kg(self) -> float | None:
+        """The soil the run's dig put in the bucket (kg), or None without a dig."""
+        dig = self.carried.dig
+        if dig is None or not isinstance(self.carried.cut, SoilCut):
+            return None
+        return float(self.carried.cut.fill_kg(self.robot, self.motion.q[dig])[-1])
+
+    @property
+    def loaded_kg(self) -> float:
+        """What the bucket carried to the dump (kg): the loaded phase's payload, else the scenario's."""
+        return next((p.payload_kg for p in self.phases if p.phase.name == "loaded"), self.request.payload_kg)
 
     @property
     def broken_limits(self) -> int:
@@ -174,7 +197,7 @@ class Score:
         names = list(self.robot.joint_names)
         run_total = _summed([p.run_energies for p in self.phases])
         optimum_total = _summed([p.optimum_energies for p in self.phases])
-        tonnes = self.request.payload_kg / 1000.0
+        tonnes = self.loaded_kg / 1000.0
         cycle = tonnes > 0 and any(p.phase.name == "loaded" for p in self.phases)
         outcome = next((o for p in self.phases for o in p.outcomes), None)
         clearance_violations = [] if self.clearance is None else [
@@ -195,6 +218,7 @@ class Score:
             "time_lost_fraction": self.time_lost_s / self.optimal_time_s if self.optimal_time_s > 0 else None,
             "score": self.score,
             "score_formula": SCORE_FORMULA,
+            "fill_kg": self.fill_kg,
             "phases": [{
                 "name": p.phase.name,
                 "start_s": p.start_s,
@@ -273,13 +297,51 @@ def bucket_length(robot: RobotModel) -> float:
     return float(np.linalg.norm(PlanarArm.from_robot(arm).vectors[2]))
 
 
-def phases_of(run: UniformRun, motion: RunMotion, robot: RobotModel) -> list[Phase]:
-    """The run's phases: its phase column's, else those found from the motion."""
+def phases_of(run: UniformRun, motion: RunMotion, robot: RobotModel, cut: SoilCut | None = None) -> list[Phase]:
+    """The run's phases: its phase column's, else those found from the motion (with a dig where the teeth
+    are in the soil of ``cut`` in the run's first motion).
+
+    Raises:
+        ScoreError: the teeth are in the soil, but not in the run's first motion.
+    """
     if run.phases is not None:
         return labelled_phases(run.phases)
     pitch = tip_poses(robot, motion.q)[:, -1]
     swing = motion.q[:, 0] if has_swing(robot) else None
-    return found_phases(motion.qd, robot.limits.velocity, swing, pitch)
+    in_soil = None if cut is None else cut.depth_m(robot, motion.q) > 0.0
+    try:
+        return found_phases(motion.qd, robot.limits.velocity, swing, pitch, in_soil)
+    except LateDig as late:
+        raise ScoreError(f"the bucket's teeth enter the soil at {run.t[late.sample]:.2f} s of the run, after its first "
+                         f"motion: a run of a task that cuts soil is scored from the start of its dig",
+                         PlanStatus.INVALID_INPUT.exit_code) from None
+
+
+def _carried(robot: RobotModel, request: PlanRequest, motion: RunMotion, phases: list[Phase],
+             cut: SoilCut | None) -> Carried:
+    """What the bucket carries at each sample of the run: the scenario's payload, in the dig (a phase
+    ``dig``, with a soil) the soil it cuts, after it that payload and the run's fill, and nothing on the way
+    back (:data:`EMPTY_PHASES`, from the sample after the phase's first: that one ends the phase before)."""
+    payload = np.full(len(motion.t), request.payload_kg)
+    dig = next((p for p in phases if p.name == DIG_PHASE), None)
+    rows = None
+    if dig is not None and cut is not None:
+        rows = slice(dig.start, dig.end + 1)
+        payload[dig.end + 1 :] += cut.fill_kg(robot, motion.q[rows])[-1]
+    for p in phases:
+        if p.name in EMPTY_PHASES:
+            payload[p.start + (p.start > 0) : p.end + 1] = 0.0
+    return Carried(payload, rows, cut)
+
+
+def _carried_from(carried: Carried, robot: RobotModel, motion: RunMotion, k: int) -> float:
+    """The payload (kg) a piece of the run from sample ``k`` starts with: in the dig, the scenario's and the fill
+    so far; elsewhere the phase's (its next sample's: a phase's first sample ends the one before)."""
+    dig = carried.dig
+    if dig is not None and isinstance(carried.cut, SoilCut) and dig.start <= k < dig.stop:
+        fill = carried.cut.fill_kg(robot, motion.q[dig.start : k + 1])[-1]
+        return float(carried.payload_kg[k] + fill)
+    return float(carried.payload_kg[min(k + 1, len(carried.payload_kg) - 1)])
 
 
 def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backend: str = "banded",
@@ -299,31 +361,28 @@ def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backe
         ScoreError: a phase's optimum could not be planned (the message names the phase), or the task cuts
             soil.
     """
-    if request.soil != "none":
-        raise ScoreError(f"soil: a run is scored without soil (its joint loads leave the soil's resistance out), "
-                         f"and this task cuts {request.soil!r}: score it with --soil none to compare the timing alone",
-                         2)
     robot = run_robot(recording, arm)
     run = uniform(recording)
-    draft = run_motion(robot, run.t, run.q, run.rate_hz, np.full(len(run.t), request.payload_kg))
-    phases = phases_of(run, draft, robot)
-    payload = np.full(len(run.t), request.payload_kg)
-    for p in phases:
-        if p.name in EMPTY_PHASES:
-            payload[p.start + (p.start > 0) : p.end + 1] = 0.0
-    motion = run_motion(robot, run.t, run.q, run.rate_hz, payload) if (payload != request.payload_kg).any() else draft
+    cut = request.soil_cut
+    draft = run_motion(robot, run.t, run.q, run.rate_hz, Carried(np.full(len(run.t), request.payload_kg)))
+    phases = phases_of(run, draft, robot, cut)
+    carried = _carried(robot, request, draft, phases, cut)
+    motion = draft if carried.dig is None and (carried.payload_kg == request.payload_kg).all() else \
+        run_motion(robot, run.t, run.q, run.rate_hz, carried)
     inside = np.clip(motion.q, robot.limits.lower + EDGE_MARGIN_RAD, robot.limits.upper - EDGE_MARGIN_RAD)
     poses = tip_poses(robot, inside)
     raw_poses = tip_poses(robot, run.q)
     if has_swing(robot):
         _check_swing_radius(poses, run.t)
     rho = bucket_length(robot)
-    base = request.updated(dump_waypoint=None, dig_waypoint=None, scene=None)
+    base = request.updated(dump_waypoint=None, dig_waypoint=None, scene=None, soil="none")
+    dig_base = base if cut is None or request.scene is None else \
+        request.updated(dump_waypoint=None, dig_waypoint=None, scene=Scene(ground=request.scene.ground))
     speed = (np.abs(motion.qd) / robot.limits.velocity).max(axis=1)
     way = poses * np.append(np.ones(poses.shape[1] - 1), rho)
     legs: list[tuple[Phase, float, list[tuple[int, int, FollowedPath, PlanRequest]]]] = []
     for p in phases:
-        mass = 0.0 if p.name in EMPTY_PHASES else request.payload_kg
+        mass = float(carried.payload_kg[p.end])
         bounds = [p.start, *turning_points(speed, motion.qd, robot.limits.velocity, way, p, run.rate_hz), p.end]
         pieces = []
         for a, b in zip(bounds[:-1], bounds[1:]):
@@ -334,7 +393,9 @@ def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backe
                                  f"plan on: {exc}", PlanStatus.UNREACHABLE.exit_code) from None
             if path.length[-1] >= MIN_PHASE_LENGTH_M:
                 waypoints = tuple(tuple(float(v) for v in w) for w in path.waypoints)
-                pieces.append((a, b, path, base.updated(waypoints=waypoints, payload_kg=mass)))
+                leg = (dig_base if p.name == DIG_PHASE else base).updated(waypoints=waypoints,
+                                                                          payload_kg=_carried_from(carried, robot, motion, a))
+                pieces.append((a, b, path, leg))
         legs.append((p, mass, pieces))
     moving = [leg for _, _, pieces in legs for *_, leg in pieces]
     shared = _shared_reference(moving, arm, backend) if moving and request.reference_time_s is None else None
@@ -351,7 +412,7 @@ def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backe
                                  outcome.status.exit_code)
             outcomes.append(outcome)
             errors.append(float(deviation(curve_through(path.waypoints, rho), raw_poses[a : b + 1])[0].max()))
-        run_energies = _run_energies(robot, motion, slice(p.start, p.end + 1), mass)
+        run_energies = _run_energies(robot, motion, slice(p.start, p.end + 1), carried)
         optimum_energies = _summed([dict(o.energies) for o in outcomes]) or {k: 0.0 for k in run_energies}
         scored.append(PhaseScore(p, float(run.t[p.start]), float(run.t[p.end]), mass,
                                  tuple(path for _, _, path, _ in pieces), max(errors), tuple(outcomes), run_energies,
@@ -361,13 +422,13 @@ def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backe
     if first is not None and first.limits is not None and first.robot is not None:
         circuit = first.robot.pump_circuit
         found = findings(robot, motion, first.limits, "compensated" if request.gravity == "compensated" else "included",
-                         payload, circuit, first.power_w if request.hydraulics else None,
+                         carried, circuit, first.power_w if request.hydraulics else None,
                          check_jerk=request.jerk, check_effort=not request.ignore_torque)
     clearance = None if request.scene is None else _run_clearance(robot, request, motion, phases, poses)
     scenario = None
     if with_scenario and request.spatial == recording.spatial:  # the same task: the arm's, or the machine's
         scenario = plan(request, arm, backend=backend)
-    return Score(request, recording, run, robot, motion, tuple(scored), tuple(found), clearance, scenario)
+    return Score(request, recording, run, robot, motion, carried, tuple(scored), tuple(found), clearance, scenario)
 
 
 def _check_swing_radius(poses: npt.NDArray[np.float64], t: npt.NDArray[np.float64]) -> None:
@@ -391,10 +452,16 @@ def _shared_reference(legs: list[PlanRequest], arm: RobotModel, backend: str) ->
     return cycle_reference(tuple(legs), machine_of(arm) if legs[0].spatial else arm, backend)
 
 
-def _run_energies(robot: RobotModel, motion: RunMotion, rows: slice, payload_kg: float) -> dict[str, float]:
-    """Every energy measure of the run over the samples ``rows``, all of them with the phase's payload."""
+def _run_energies(robot: RobotModel, motion: RunMotion, rows: slice, carried: Carried) -> dict[str, float]:
+    """Every energy measure of the run over the samples ``rows`` of one phase, with what its last sample
+    carries (in the dig, the soil along the phase)."""
     t, q, qd, qdd = motion.t[rows], motion.q[rows], motion.qd[rows], motion.qdd[rows]
-    dynamics = dynamics_of(robot, payload_kg)
+    end = range(len(motion.t))[rows][-1]
+    dig = carried.dig
+    if dig is not None and dig.start <= end < dig.stop and carried.cut is not None:
+        dynamics = dynamics_of(robot, float(carried.payload_kg[end]), carried.cut)
+    else:
+        dynamics = dynamics_of(robot, float(carried.payload_kg[end]))
     tau = dynamics.inverse_dynamics(q, qd, qdd)
     samples = Samples(t, q, qd, qdd, motion.qddd[rows], tau, 1.0 / float(motion.t[1] - motion.t[0]))
     circuit = robot.pump_circuit

@@ -1,10 +1,13 @@
-"""A run split into the legs the planner plans: ``loaded``, ``dump``, ``return`` (or one ``path``).
+"""A run split into the legs the planner plans: ``dig``, ``loaded``, ``dump``, ``return`` (or one ``path``).
 
 From a ``phase`` column (or a trajectory file's legs), each run of one name is a phase, and a
 phase starts at its first sample. Otherwise the phases are found from the motion itself:
 
 - **rests**: stretches where every joint moves slower than :data:`REST_SPEED` of its velocity
   limit; a rest inside the run (not at either end) is where one motion ends and the next begins;
+- a run whose bucket teeth are in the soil during its first motion (before its first rest) starts
+  with a **dig**, up to the first rest after the teeth leave the soil; the rest of the run is split
+  as below;
 - a run **with the swing** that turns through at least :data:`MIN_CYCLE_SWING_RAD` is a loading
   cycle: its **dump** is the motion between two rests in which the bucket opens most (its pitch
   rises by at least :data:`MIN_DUMP_OPENING_RAD`) while the swing stands near its far end
@@ -35,10 +38,19 @@ REST_SPEED = 0.02
 MIN_CYCLE_SWING_RAD = np.radians(20.0)
 MIN_DUMP_OPENING_RAD = 0.3
 SINGLE_PHASE = "path"
+DIG_PHASE = "dig"
 TURN_WINDOW_S = 0.5
 """How far either side of a rest the way in and the way on are taken (s)."""
 STILL_SPEED = 0.002
 """Standing still: below this share of every joint's velocity limit."""
+
+
+class LateDig(ValueError):
+    """The bucket's teeth enter the soil at sample ``sample``, after the run's first motion."""
+
+    def __init__(self, sample: int):
+        super().__init__(f"the teeth enter the soil at sample {sample}, after the run's first motion")
+        self.sample = sample
 
 
 @dataclass(frozen=True)
@@ -46,9 +58,10 @@ class Phase:
     """One leg of the run.
 
     Attributes:
-        name: ``loaded``, ``dump``, ``return`` or ``path``.
+        name: ``dig``, ``loaded``, ``dump``, ``return`` or ``path``.
         start, end: first and last sample index (the end is the next phase's start).
-        source: how it was found: ``phase column``, ``rests``, ``swing reversal`` or ``single path``.
+        source: how it was found: ``phase column``, ``soil`` (the dig: the teeth in the soil), ``rests``,
+            ``swing reversal`` or ``single path``.
     """
 
     name: str
@@ -84,7 +97,8 @@ def meeting(speed: npt.NDArray[np.float64], first: int, last: int) -> int:
 
 
 def found_phases(qd: npt.NDArray[np.float64], velocity_limit: npt.NDArray[np.float64],
-                 swing: npt.NDArray[np.float64] | None, pitch: npt.NDArray[np.float64]) -> list[Phase]:
+                 swing: npt.NDArray[np.float64] | None, pitch: npt.NDArray[np.float64],
+                 in_soil: npt.NDArray[np.bool_] | None = None) -> list[Phase]:
     """The phases found from the motion (see the module docstring).
 
     Args:
@@ -92,15 +106,46 @@ def found_phases(qd: npt.NDArray[np.float64], velocity_limit: npt.NDArray[np.flo
         velocity_limit: (n,) the joints' velocity limits (rad/s).
         swing: (K,) the swing angle (rad), or None for the arm alone.
         pitch: (K,) the bucket's pitch (rad), rising as the bucket opens.
+        in_soil: (K,) whether the bucket's teeth are below the soil's surface, or None for a task
+            without soil.
+
+    Raises:
+        LateDig: the teeth are in the soil, but not in the run's first motion (a dig is scored from its
+            start).
     """
     last = len(qd) - 1
     speed = (np.abs(qd) / velocity_limit).max(axis=1)
     cuts = [meeting(speed, a, b) for a, b in rests(qd, velocity_limit) if a > 0 and b < last]
-    if swing is None or np.ptp(swing) < MIN_CYCLE_SWING_RAD:
-        return [Phase(SINGLE_PHASE, 0, last, "single path")]
-    away = np.abs(swing - swing[0])
-    far = float(away.max())
-    bounds = [0, *cuts, last]
+    start = 0 if in_soil is None else dig_end(in_soil, cuts, last)
+    if start == last:
+        return [Phase(DIG_PHASE, 0, last, "soil")]
+    dig = [Phase(DIG_PHASE, 0, start, "soil")] if start else []
+    return dig + _carrying_phases(swing, pitch, [c for c in cuts if c > start], start, last)
+
+
+def dig_end(in_soil: npt.NDArray[np.bool_], cuts: list[int], last: int) -> int:
+    """The sample at which the run's dig ends (0: the run has none): the first of the rests ``cuts`` after the
+    teeth, in the soil (``in_soil`` (K,)) during the first motion, leave it, or ``last``."""
+    inside = np.flatnonzero(in_soil)
+    if not len(inside):
+        return 0
+    first = int(inside[0])
+    if cuts and first > cuts[0]:
+        raise LateDig(first)
+    out = np.flatnonzero(~in_soil[first:])
+    left = last if not len(out) else first + int(out[0])
+    return next((c for c in cuts if c >= left), last)
+
+
+def _carrying_phases(swing: npt.NDArray[np.float64] | None, pitch: npt.NDArray[np.float64], cuts: list[int],
+                     start: int, last: int) -> list[Phase]:
+    """The phases of samples ``start``…``last`` that carry the load and return (see the module docstring), split
+    at the rests ``cuts`` inside them."""
+    if swing is None or np.ptp(swing[start:]) < MIN_CYCLE_SWING_RAD:
+        return [Phase(SINGLE_PHASE, start, last, "single path")]
+    away = np.abs(swing - swing[start])
+    far = float(away[start:].max())
+    bounds = [start, *cuts, last]
     best, opening = None, MIN_DUMP_OPENING_RAD
     for a, b in zip(bounds[:-1], bounds[1:]):
         rise = float(pitch[b] - pitch[a])
@@ -110,12 +155,12 @@ def found_phases(qd: npt.NDArray[np.float64], velocity_limit: npt.NDArray[np.flo
             best, opening = (a, b), rise
     if best is not None:
         a, b = best
-        legs = [("loaded", 0, a), ("dump", a, b), ("return", b, last)]
+        legs = [("loaded", start, a), ("dump", a, b), ("return", b, last)]
         return [Phase(name, s, e, "rests") for name, s, e in legs if e > s]
-    k = int(np.argmax(away))
-    if 0 < k < last:
-        return [Phase("loaded", 0, k, "swing reversal"), Phase("return", k, last, "swing reversal")]
-    return [Phase(SINGLE_PHASE, 0, last, "single path")]
+    k = start + int(np.argmax(away[start:]))
+    if start < k < last:
+        return [Phase("loaded", start, k, "swing reversal"), Phase("return", k, last, "swing reversal")]
+    return [Phase(SINGLE_PHASE, start, last, "single path")]
 
 
 def turning_points(speed: npt.NDArray[np.float64], qd: npt.NDArray[np.float64], velocity_limit: npt.NDArray[np.float64],

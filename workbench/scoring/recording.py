@@ -48,7 +48,7 @@ MIN_DURATION_S = 1.0
 MAX_DURATION_S = 3600.0
 RANGE_TOLERANCE_RAD = 1e-6
 """Slack on the URDF's joint range (rad): a plan's samples reach the range's ends exactly."""
-PHASE_NAMES = ("loaded", "dump", "return")
+PHASE_NAMES = ("dig", "loaded", "dump", "return")
 """The legs of a loading cycle, in order (:mod:`workbench.planner.cycle`): the names a ``phase`` column may hold."""
 JOINT_STATES_TOPIC = "/joint_states"
 JOINT_STATE_TYPE = "sensor_msgs/msg/JointState"

@@ -19,7 +19,7 @@ from workbench.outputs.text import signed
 
 PNG_SIZE_PX = (1200, 800)
 PNG_DPI = 100
-PHASE_COLOURS = {"loaded": "#d95f02", "dump": "#7570b3", "return": "#1b9e77", "path": "#1f78b4"}
+PHASE_COLOURS = {"dig": "#8c5a28", "loaded": "#d95f02", "dump": "#7570b3", "return": "#1b9e77", "path": "#1f78b4"}
 KIND_WORDS = {"pump_flow": "pump flow", "pump_power": "pump power"}
 
 
@@ -39,7 +39,9 @@ def score_markdown(doc: dict[str, Any]) -> str:
         f"lost to timing" + ("" if lost_share is None else f" ({100 * lost_share:.1f} % over the optimum)") + ".",
         "",
         f"Planned with limits `{req.get('limit_set', 'paper')}`, payload {req['payload_kg']:g} kg, η₁ = {req['eta']:g}, "
-        f"grid {req['grid']}; score = `{doc['score_formula']}`.",
+        f"grid {req['grid']}; score = `{doc['score_formula']}`."
+        + ("" if doc.get("fill_kg") is None else f" The run's dig filled the bucket with {doc['fill_kg']:.1f} kg of "
+           f"{req['soil']}, carried with the payload to the dump by the run and its optimum alike."),
         "",
         "## Phases",
         "",

@@ -11,7 +11,8 @@ the jerk. At 50 Hz, white encoder noise of 5e-5 rad comes out at most about 0.00
 samples) still stands out at its time, at tens of rad/s³.
 
 **Findings.** Velocity, acceleration and jerk per joint, the effort (τ by inverse dynamics of the
-smoothed motion with the payload of each sample's phase; τ − g with gravity compensated), cylinder
+smoothed motion with what the bucket carries in each sample's phase (:class:`Carried`), and in a dig
+the soil's resistance and the fill; τ − g with gravity compensated), cylinder
 pressure against relief, pump flow and pump power are compared with the limits the optimum
 was planned under. Each stretch of samples above :data:`FINDING_TOLERANCE` of a limit is one
 :class:`Finding`, at its peak.
@@ -25,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import savgol_filter
 
-from workbench.model.dynamics import Gravity, dynamics_of
+from workbench.model.dynamics import ExternalLoad, Gravity, RobotDynamics, dynamics_of
 from workbench.model.hydraulic_state import HydraulicState, PumpCircuit, hydraulic_state
 from workbench.model.robot import JointLimits, RobotModel
 
@@ -38,13 +39,45 @@ FINDING_TOLERANCE = 0.02
 
 
 @dataclass(frozen=True)
+class Carried:
+    """What the bucket carries at each of a run's K samples.
+
+    Attributes:
+        payload_kg: (K,) the payload (kg) of each sample.
+        dig: the samples of the dig (a slice of the K, a motion in order), or None: there the soil ``cut``
+            resists the teeth and the bucket fills from the dig's first sample on top of ``payload_kg``.
+        cut: the soil the dig cuts (:class:`~workbench.model.soil.SoilCut`), or None.
+    """
+
+    payload_kg: npt.NDArray[np.float64]
+    dig: slice | None = None
+    cut: ExternalLoad | None = None
+
+    def parts(self, robot: RobotModel) -> list[tuple[npt.NDArray[np.intp], RobotDynamics]]:
+        """The samples (indices) and the inverse dynamics that hold for them: the dig's as one motion, the
+        others grouped by payload."""
+        index = np.arange(len(self.payload_kg))
+        dug = np.zeros(len(index), bool)
+        out = []
+        if self.dig is not None and self.cut is not None:
+            dug[self.dig] = True
+            if dug.any():
+                rows = index[dug]
+                out.append((rows, dynamics_of(robot, float(self.payload_kg[rows[0]]), self.cut)))
+        for mass in np.unique(self.payload_kg[~dug]):
+            out.append((index[~dug & (self.payload_kg == mass)], dynamics_of(robot, float(mass))))
+        return out
+
+
+@dataclass(frozen=True)
 class RunMotion:
     """A run's smoothed motion on its uniform clock: K samples, n joints (SI units).
 
     Attributes:
         t: (K,) time (s).
         q, qd, qdd, qddd: (K, n) angle and its derivatives.
-        tau: (K, n) joint torque, gravity included (N·m), with each sample's payload.
+        tau: (K, n) joint torque, gravity included (N·m), with what each sample carries (and in a dig the
+            soil's resistance).
         hydraulic: cylinder and pump state, or None without a hydraulic model.
     """
 
@@ -75,14 +108,13 @@ def smoothed(t: npt.NDArray[np.float64], q: npt.NDArray[np.float64],
 
 
 def run_motion(robot: RobotModel, t: npt.NDArray[np.float64], q: npt.NDArray[np.float64], rate_hz: float,
-               payload_kg: npt.NDArray[np.float64]) -> RunMotion:
-    """The smoothed motion of angles q (K, n) on the even clock t (K,), with torques for the payload (K,)
-    (kg) each sample carries and the hydraulic state of ``robot``'s pump circuit."""
+               carried: Carried) -> RunMotion:
+    """The smoothed motion of angles q (K, n) on the even clock t (K,), with torques for what each sample
+    carries and the hydraulic state of ``robot``'s pump circuit."""
     qs, qd, qdd, qddd = smoothed(t, q, rate_hz)
     tau = np.empty_like(qs)
-    for mass in np.unique(payload_kg):
-        rows = payload_kg == mass
-        tau[rows] = dynamics_of(robot, float(mass)).inverse_dynamics(qs[rows], qd[rows], qdd[rows])
+    for rows, dynamics in carried.parts(robot):
+        tau[rows] = dynamics.inverse_dynamics(qs[rows], qd[rows], qdd[rows])
     circuit = robot.pump_circuit
     hydraulic = None if circuit is None else hydraulic_state(circuit, qs, qd, tau)
     return RunMotion(t, qs, qd, qdd, qddd, tau, hydraulic)
@@ -113,7 +145,7 @@ class Finding:
 
 
 def findings(robot: RobotModel, motion: RunMotion, limits: JointLimits, gravity: Gravity,
-             payload_kg: npt.NDArray[np.float64], circuit: PumpCircuit | None, power_w: float | None,
+             carried: Carried, circuit: PumpCircuit | None, power_w: float | None,
              check_jerk: bool = True, check_effort: bool = True) -> list[Finding]:
     """Every stretch of ``motion`` over a limit (see the module docstring), in time order.
 
@@ -122,16 +154,15 @@ def findings(robot: RobotModel, motion: RunMotion, limits: JointLimits, gravity:
         motion: the run's smoothed motion.
         limits: the limits the optimum respects (``PlanOutcome.limits``).
         gravity: ``compensated`` compares τ − g with the effort limit.
-        payload_kg: (K,) payload per sample (for g under ``compensated``).
+        carried: what each sample carries (for g under ``compensated``).
         circuit, power_w: the pump circuit and the power available; None skips the hydraulic kinds.
         check_jerk, check_effort: False when the optimum was not held to them either.
     """
     tau = motion.tau
     if gravity == "compensated":
         tau = tau.copy()
-        for mass in np.unique(payload_kg):
-            rows = payload_kg == mass
-            tau[rows] -= dynamics_of(robot, float(mass)).gravity_torque(motion.q[rows])
+        for rows, dynamics in carried.parts(robot):
+            tau[rows] -= dynamics.gravity_torque(motion.q[rows])
     values: dict[str, tuple[np.ndarray, np.ndarray, tuple[str, ...]]] = {
         "velocity": (motion.qd, limits.velocity, robot.joint_names),
         "acceleration": (motion.qdd, limits.acceleration, robot.joint_names),

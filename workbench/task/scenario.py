@@ -335,16 +335,17 @@ def read_scenario_file(path: str | Path) -> PlanRequest:
 # rim 0.9 m). In the arm's plane the truck cannot stand where the digging is, so the trench is between
 # the tracks and the truck, and the lift ends reaching out over the truck's near side: the bucket's
 # shell from 1.69 to 2.06 m, the bed's inside from 1.89 m.
-# truck-loading: the whole cycle about the swing axis. The bucket, filled in the trench in front (as
-# in lift-to-truck), lifts out of it while swinging 90° to the left, to a truck standing broadside
-# beside the machine (its bed's near side at y = 1.85 m, its cab towards the back); it stops reaching
-# out over the near side, tips the load out reaching further in (the dump, a leg of its own), and
+# truck-loading-no-dig: the loading cycle about the swing axis without its dig. The bucket, filled in the
+# trench in front (as in lift-to-truck), lifts out of it while swinging 90° to the left, to a truck standing
+# broadside beside the machine (its bed's near side at y = 1.85 m, its cab towards the back); it stops
+# reaching out over the near side, tips the load out reaching further in (the dump, a leg of its own), and
 # swings back with the bucket open, over the trench's end and down into it, ready for the next fill.
 # dig: one digging stroke in the arm's plane, cutting loam: the teeth enter the ground 2 m out, pitched
 # down, cut towards the machine up to 0.25 m deep while the bucket curls, and leave it curled near the
 # tracks. The dig area is the ground the bucket may enter; with a soil named, it cuts it below the surface.
-# dig-and-load: the whole cycle, closed: that stroke fills the bucket, which then swings 90° to the left to
-# the truck of truck-loading, tips the load out and swings back to where the dig began, for the next one.
+# truck-loading: the whole cycle, closed: that stroke fills the bucket, which then swings 90° to the left
+# to the truck of truck-loading-no-dig, tips the load out and swings back to where the dig began, for the
+# next one.
 BUILTIN_SCENARIOS: dict[str, dict[str, Any]] = {
     "lift": {
         "waypoints": [[1.2, -1.1, -1.9], [1.35, -0.3, -2.3], [1.5, 0.8, -2.6], [1.5, 1.45, -2.6]],
@@ -367,7 +368,7 @@ BUILTIN_SCENARIOS: dict[str, dict[str, Any]] = {
         "soil": "loam",
         "scene": {"ground": {"height_m": 0.0, "dig_area": {"x_m": [0.6, 2.3], "y_m": [-0.6, 0.6], "depth_m": 1.0}}},
     },
-    "dig-and-load": {
+    "truck-loading": {
         "waypoints": [[2.0, 0.0, 0.05, -1.2], [1.75, 0.0, -0.2, -1.6], [1.4, 0.0, -0.25, -2.0], [1.1, 0.0, -0.1, -2.5],
                       [1.0, 0.0, 0.3, -2.8], [1.1, 0.9, 0.9, -2.6], [0.0, 1.7, 1.3, -2.2], [0.0, 1.9, 1.2, -1.0],
                       [1.27, 1.27, 0.9, -1.0], [1.9, 0.0, 0.45, -1.2], [2.0, 0.0, 0.05, -1.2]],
@@ -381,7 +382,7 @@ BUILTIN_SCENARIOS: dict[str, dict[str, Any]] = {
             "truck": {"position_m": [0.0, 2.35], "yaw_rad": 3.141592653589793},
         },
     },
-    "truck-loading": {
+    "truck-loading-no-dig": {
         "waypoints": [[1.2, 0.0, -1.1, -1.9], [1.25, 0.0, -0.3, -2.3], [1.1, 0.9, 0.9, -2.6], [0.0, 1.7, 1.3, -2.2],
                       [0.0, 1.9, 1.2, -1.0], [1.27, 1.27, 0.9, -1.0], [1.6, 0.0, 0.35, -1.4], [1.45, 0.0, -1.05, -1.6]],
         "dump_waypoint": 3,
