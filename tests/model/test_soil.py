@@ -155,3 +155,14 @@ def test_the_bucket_fills_with_the_volume_the_teeth_sweep_up_to_its_capacity():
     assert full[-1] == pytest.approx(deeper.capacity_m3 * density) and np.all(np.diff(full) >= 0)
     out = SoilCut(SOILS["loam"], SoilRegion(-0.5, (0.5, 2.5), (-1.0, 1.0)))  # the teeth above the soil
     assert np.all(out.fill_kg(robot, q) == 0)
+
+
+@pytest.mark.parametrize("depth", [0.05, 0.2, 0.6])
+def test_a_cohesionless_soils_force_grows_with_the_square_of_the_depth(depth):
+    """Gravel has no cohesion or adhesion: only γ d² N_γ is left, so twice as deep is four times the force, on
+    the same failure plane."""
+    gravel = SOILS["gravel"]
+    assert gravel.cohesion_pa == gravel.adhesion_pa == 0.0
+    shallow, deep = (cut(gravel, 0.35, d, math.radians(45)) for d in (depth, 2 * depth))
+    assert deep.resultant_n == pytest.approx(4 * shallow.resultant_n, rel=1e-7)
+    assert deep.beta_rad == pytest.approx(shallow.beta_rad, abs=1e-5)

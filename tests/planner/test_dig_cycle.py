@@ -102,6 +102,22 @@ def test_a_dig_cycle_that_does_not_close_is_refused(request_, tmp_path):
     assert code == 2 and "returns to where the dig began" in err
 
 
+@pytest.mark.parametrize(("waypoint", "obstacle"), [
+    ((1.4, 0.0, -1.1, -2.0), "into the floor of the dig area"),  # deeper than the 1 m trench
+    ((1.2, 0.8, -0.25, -2.0), "into the ground outside the dig area"),  # cutting beside it
+])
+def test_a_dig_deeper_than_the_trench_or_outside_its_area_is_refused_naming_the_segment(request_, tmp_path,
+                                                                                       waypoint, obstacle):
+    doc = json.loads(request_.to_json())
+    doc["waypoints"][2] = list(waypoint)
+    f = tmp_path / "dig.json"
+    f.write_text(json.dumps(doc))
+    code, out, err = run_cli("plan", "--scenario", f, "--out", tmp_path / "plan.json")
+    assert code == 2, out + err
+    assert "dig (waypoints 1–5): segment 2 (waypoint 2 → 3): the bucket passes " + obstacle in err
+    assert not (tmp_path / "plan.json").exists()
+
+
 def test_editing_keeps_the_cycle_closed_and_its_dig(request_):
     last = len(request_.waypoints) - 1
     moved = move_waypoint(request_, 0, 2.05, 0.0, 0.1)
@@ -131,3 +147,12 @@ def test_the_trajectory_file_and_summary_name_the_dig(tmp_path):
     assert fill.max() == pytest.approx(doc["cycle"]["payload_kg"], rel=2e-3)
     assert "cycle: " in stdout and "(dig + loaded + dump + return: " in stdout
     assert f"kg per cycle ({doc['cycle']['passes_per_truck']} to fill the truck)" in stdout
+
+
+@pytest.mark.parametrize("soil", ["loose-sand", "gravel"])
+def test_every_cuttable_soil_plans_the_cycle_verified_with_its_own_fill(request_, robot, soil):
+    out = plan(request_.updated(soil=soil, limit_set="machine", eta=1.0), robot)
+    assert out.ok and out.verification.passed, out.message
+    cut = request_.updated(soil=soil).soil_cut
+    # Both fill the heaped bucket on this stroke: the fill is the capacity at the soil's density.
+    assert out.cycle.payload_kg == pytest.approx(cut.capacity_m3 * cut.density_kg_m3(robot), rel=1e-9)

@@ -57,6 +57,7 @@ SOILS: dict[str, Soil | None] = {
     "loose-sand": Soil("loose-sand", 15_700.0, 1_040.0, math.radians(28.0), math.radians(19.0), 0.0),
     "loam": Soil("loam", 17_000.0, 1_720.0, math.radians(29.0), math.radians(19.0), 860.0),
     "clay": Soil("clay", 18_500.0, 68_950.0, math.radians(20.0), math.radians(13.0), 20_000.0),
+    "gravel": Soil("gravel", 20_000.0, 0.0, math.radians(35.5), math.radians(23.7), 0.0),
 }
 """The soils a task may name; ``none``: no soil is cut."""
 
