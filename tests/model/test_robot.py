@@ -23,6 +23,7 @@ def test_generated_files_are_in_sync_with_the_generator():
     assert (DESCRIPTION / "excavator.urdf").read_text() == generate.urdf_text()
     assert (DESCRIPTION / "joint_limits.yaml").read_text() == generate.joint_limits_text()
     assert (DESCRIPTION / "hydraulics.yaml").read_text() == generate.hydraulics_text()
+    assert (DESCRIPTION / "bucket.yaml").read_text() == generate.bucket_text()
 
 
 def test_names_frames_and_table_2_inertials():

@@ -27,10 +27,11 @@ from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
+import yaml
 from scipy.optimize import minimize_scalar
 
 from workbench.model.kinematics import bucket_point, link_frames
-from workbench.model.robot import RobotModel
+from workbench.model.robot import ROBOT_DESCRIPTION, RobotModel
 
 
 @dataclass(frozen=True)
@@ -61,14 +62,16 @@ SOILS: dict[str, Soil | None] = {
 }
 """The soils a task may name; ``none``: no soil is cut."""
 
-BUCKET_WIDTH_M = 0.35
-"""Width of the bucket's cutting edge (m). Assumed: a 1 t machine's standard bucket."""
-BUCKET_CAPACITY_M3 = 0.05
-"""Soil the bucket holds, heaped (m³). Assumed: a heaped bucket of loam (1.73 t/m³) then weighs 87 kg, about
-the arm's rated payload of 88.2 kg."""
-TEETH_RAKE_RAD = math.radians(45.0)
-"""The teeth's rake angle α from the horizontal while cutting (rad). Assumed: midway between a shallow
-skim and a steep plunge; the earthmoving equation treats the bucket as a flat blade at this angle."""
+BUCKET_YAML = ROBOT_DESCRIPTION / "bucket.yaml"
+"""The bundled machine's bucket (written by ``robot_description/generate.py``, like the rest of its figures)."""
+_BUCKET = yaml.safe_load(BUCKET_YAML.read_text())
+BUCKET_WIDTH_M = float(_BUCKET["cutting_edge"]["width_m"])
+"""Width of the bucket's cutting edge (m)."""
+BUCKET_CAPACITY_M3 = float(_BUCKET["capacity_m3"])
+"""Soil the bucket holds, heaped (m³)."""
+TEETH_RAKE_RAD = math.radians(float(_BUCKET["cutting_edge"]["rake_deg"]))
+"""The teeth's rake angle α from the horizontal while cutting (rad); the earthmoving equation treats the
+bucket as a flat blade at this angle."""
 
 
 @dataclass(frozen=True)
