@@ -5,24 +5,29 @@ Each recording is the verified time-optimal plan (η₁ = 1, grid 200) of a buil
 the machine's own limits, sampled at 50 Hz, with every joint given white encoder noise of 5e-5 rad
 (seeded), and then:
 
-- ``truck-loading-slow-hold.csv``: the cycle slowed uniformly ×1.3, and in the loaded leg, 3 s
+- ``truck-loading-no-dig-slow-hold.csv``: the cycle slowed uniformly ×1.3, and in the loaded leg, 3 s
   in, its clock slowed to a stop over 0.5 s (a raised-cosine ramp), held still 1 s and sped up
   again over 0.5 s: the same path, 1.3 × the optimum plus 1.5 s;
-- ``truck-loading-jab.csv``: the cycle slowed ×1.2 (within every limit) with a jab of the
+- ``truck-loading-no-dig-jab.csv``: the cycle slowed ×1.2 (within every limit) with a jab of the
   bucket: +0.05 rad and back, a raised cosine of 0.3 s starting 3 s in;
-- ``lift-slow.csv``: the arm's ``lift`` (three joints, one phase) slowed ×1.25.
+- ``lift-slow.csv``: the arm's ``lift`` (three joints, one phase) slowed ×1.25;
+- ``truck-loading-slow-dig.csv``: the closed cycle with its dig (``truck-loading``, cutting loam), the
+  dig slowed ×1.6 and the rest of the cycle ×1.1.
 
 Scored under the machine's limits, the first has lost 30 % and the 1.5 s of the hold on top, all
 of that in its loaded phase; the second is flagged for the bucket's jerk around 3.0–3.3 s; the
-third has lost 25 %.
+third has lost 25 %; the fourth 60 % of its dig's time and 10 % of the rest, with the fill of the
+optimum's own dig (the same cut).
 
-Run: python examples/make_recordings.py   (then e.g. ``workbench score
-examples/recordings/truck-loading-slow-hold.csv --scenario truck-loading-no-dig --limits machine``)
+Run: python examples/make_recordings.py [FOLDER]   (FOLDER: where to write, by default
+``examples/recordings``; then e.g. ``workbench score
+examples/recordings/truck-loading-no-dig-slow-hold.csv --scenario truck-loading-no-dig --limits machine``)
 """
 
 from __future__ import annotations
 
 import csv
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -34,12 +39,13 @@ RATE_HZ = 50.0
 NOISE_RAD = 5e-5
 
 
-def planned(name: str) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """Time (K,), joint angles (K, n) and joint names of the verified optimum of scenario ``name``."""
+def planned(name: str) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], list[float]]:
+    """Time (K,), joint angles (K, n), joint names and each leg's duration (s; one for a single path) of the
+    verified optimum of scenario ``name``."""
     out = plan(load_scenario(name).updated(eta=1.0, grid=200, limit_set="machine"), load_robot())
     if not out.ok or out.samples is None or out.robot is None:
         raise SystemExit(f"{name}: {out.message}")
-    return out.samples.t, out.samples.q, out.robot.joint_names
+    return out.samples.t, out.samples.q, out.robot.joint_names, [leg.time_s for leg in out.legs] or [out.time_s]
 
 
 def resampled(t: np.ndarray, q: np.ndarray, clock: np.ndarray) -> np.ndarray:
@@ -73,18 +79,25 @@ def write(path: Path, t: np.ndarray, q: np.ndarray, joints: tuple[str, ...], see
 
 
 def main() -> None:
-    HERE.mkdir(exist_ok=True)
-    t, q, joints = planned("truck-loading-no-dig")
+    folder = Path(sys.argv[1]) if len(sys.argv) > 1 else HERE
+    folder.mkdir(exist_ok=True)
+    t, q, joints, _ = planned("truck-loading-no-dig")
     wall, motion = held(1.3 * t, at=3.0, hold=1.0, ramp=0.5)
-    write(HERE / "truck-loading-slow-hold.csv", wall, resampled(1.3 * t, q, motion), joints, seed=1)
+    write(folder / "truck-loading-no-dig-slow-hold.csv", wall, resampled(1.3 * t, q, motion), joints, seed=1)
     clock = np.arange(0.0, 1.2 * t[-1], 1 / RATE_HZ)
     jabbed = resampled(1.2 * t, q, clock)
     inside = (clock >= 3.0) & (clock <= 3.3)
     jabbed[inside, joints.index("bucket_joint")] += 0.05 * (1 - np.cos(2 * np.pi * (clock[inside] - 3.0) / 0.3)) / 2
-    write(HERE / "truck-loading-jab.csv", clock, jabbed, joints, seed=2)
-    t, q, joints = planned("lift")
+    write(folder / "truck-loading-no-dig-jab.csv", clock, jabbed, joints, seed=2)
+    t, q, joints, _ = planned("lift")
     clock = np.arange(0.0, 1.25 * t[-1], 1 / RATE_HZ)
-    write(HERE / "lift-slow.csv", clock, resampled(1.25 * t, q, clock), joints, seed=3)
+    write(folder / "lift-slow.csv", clock, resampled(1.25 * t, q, clock), joints, seed=3)
+    t, q, joints, legs = planned("truck-loading")
+    # The run's own time of each planned instant: ×1.6 through the dig, ×1.1 after it (the legs meet at rest).
+    dig = legs[0]
+    run_t = np.where(t <= dig, 1.6 * t, 1.6 * dig + 1.1 * (t - dig))
+    clock = np.arange(0.0, run_t[-1], 1 / RATE_HZ)
+    write(folder / "truck-loading-slow-dig.csv", clock, resampled(run_t, q, clock), joints, seed=4)
 
 
 if __name__ == "__main__":
