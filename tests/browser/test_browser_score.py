@@ -149,3 +149,29 @@ def test_a_recording_uploaded_shows_its_phase_table_and_the_ghost(app, recording
         (ARTIFACTS / "browser_score.png").write_bytes(seen["png"])
         ghost, run = seen["ghost"], seen["run"]
         assert drawn_in_time, f"ghost's arm {ghost} not light blue, or the run's boom {run} not the machine's yellow"
+
+
+def test_a_run_with_its_dig_shows_the_dig_phase_and_its_fill():
+    """The closed cycle's example recording (its dig slowed ×1.6) uploaded against ``truck-loading``: the page's
+    phase table starts with the dig, which lost the most, and the summary says what the dig put in the bucket."""
+    recording = Path(__file__).resolve().parents[2] / "examples" / "recordings" / "truck-loading-slow-dig.csv"
+    request = load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0)
+    with served(request) as (server, workbench), workbench_page(server.get_port()) as page:
+        wait_for(lambda: page.get_by_role("tab", name="Score").count() > 0, what="the Score tab")
+        close_notices(page)
+        page.get_by_role("tab", name="Score").click()
+        with page.expect_file_chooser(timeout=WAIT_S * 1000) as chooser:
+            page.get_by_role("button", name="Load recording").click()
+        chooser.value.set_files(str(recording))
+        assert workbench.scoring.wait_scored(1, WAIT_S), "the upload was never scored"
+        assert workbench.scoring.error is None, workbench.scoring.error
+        doc = workbench.scoring.view.document
+        table = page.locator("table").filter(has_text="Optimum (s)")
+        wait_for(lambda: table.count() == 1 and table.locator("tbody tr").count() == 4, what="the phase table")
+        rows = [[cell.inner_text().strip() for cell in row.locator("td").all()] for row in table.locator("tbody tr").all()]
+        assert [r[0] for r in rows] == ["dig", "loaded", "dump", "return"]
+        lost = [float(r[3]) for r in rows]
+        assert lost[0] == max(lost) and lost[0] > 1.0
+        fill = f"the dig filled the bucket with {doc['fill_kg']:.1f} kg"
+        wait_for(lambda: page.get_by_text(fill).count() >= 1, what="the fill in the summary")
+        assert doc["fill_kg"] > 50.0

@@ -105,7 +105,8 @@ def phase_table(doc: dict) -> str:
     """The score, the phase table with the time lost, and the limits broken (markdown)."""
     lines = [
         f"**Score {doc['score']:.1f} / 100**: run {doc['operator_time_s']:.2f} s, optimum on its path "
-        f"{doc['optimal_time_s']:.2f} s, lost {doc['time_lost_s']:.2f} s",
+        f"{doc['optimal_time_s']:.2f} s, lost {signed(doc['time_lost_s'])} s"
+        + ("" if doc.get("fill_kg") is None else f"; the dig filled the bucket with {doc['fill_kg']:.1f} kg"),
         "",
         "| Phase | Run (s) | Optimum (s) | Lost (s) |",
         "|---|---:|---:|---:|",
