@@ -9,7 +9,7 @@ one by one and at once (in threads, as :func:`workbench.planner.cycle.leg_thread
 this grid; the banded/Clarabel ratios are of each back end's default). Three cases per back end:
 
 - **cold**: the first plan of the task, the task references (an η₁ = 1 plan of each leg,
-  kept in :data:`workbench.planner.leg.CACHES`), nor anything else of the paths (joint paths,
+  kept in :data:`workbench.planner.caches.CACHES`), nor anything else of the paths (joint paths,
   clearance, dynamics on the grid);
 - **warm**: the same request planned again, the per-path results cached (as every replan of a
   session after its first) but its convex loop started afresh;
@@ -115,7 +115,7 @@ def timed_plan(request, robot, backend: str, at_once: bool, cold: bool,
     would overlap), else one by one; ``cold``: with the references not cached; ``warm``: a previous
     outcome to start from."""
     if cold:
-        leg.CACHES.clear()
+        caches.CACHES.clear()
     cycle.LEG_THREADS = None if at_once else 1
     timers = StageTimers()
     try:
@@ -130,7 +130,7 @@ def timed_plan(request, robot, backend: str, at_once: bool, cold: bool,
 
 def drag_times(request, robot, steps: int) -> tuple[list[float], bool]:
     """Seconds per plan of a drag of waypoint 3 (index 2) along x, 5 mm a step, and whether all verified."""
-    leg.CACHES.clear()  # no step's path met before (another grid's drag moved the same waypoint)
+    caches.CACHES.clear()  # no step's path met before (another grid's drag moved the same waypoint)
     planner = pipeline.WarmPlanner(robot)
     planner(request)  # the plan on screen when the drag starts
     times, ok = [], True

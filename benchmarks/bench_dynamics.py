@@ -27,7 +27,7 @@ import numpy as np
 from workbench.app.state import COARSE_GRID
 from workbench.model import kinematics, spatial_dynamics
 from workbench.model.robot import load_machine, load_robot
-from workbench.planner import leg, pipeline
+from workbench.planner import caches, pipeline
 from workbench.task.scenario import load_scenario
 
 
@@ -70,7 +70,7 @@ def plans_table(runs: int, rounds: int, drag_steps: int) -> None:
 
     def drag(grid: int) -> float:
         dragged = request.updated(grid=grid)
-        leg.CACHES.clear()  # each round's drag meets new paths, as the first did
+        caches.CACHES.clear()  # each round's drag meets new paths, as the first did
         planner = pipeline.WarmPlanner(robot)
         planner(dragged)
         walls = []

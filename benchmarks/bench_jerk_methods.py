@@ -116,7 +116,7 @@ def stage_table(robot, eta: float, runs: int) -> None:
                 setattr(m, n, timers.wrap(stage, getattr(m, n)))
             leg.backend_solve = lambda name: timers.wrap("solver", backend(name))  # type: ignore[assignment]
             TimedTrajectory.sample = timers.wrap("sampling", sample)  # type: ignore[method-assign]
-            leg.CACHES.clear()  # a fresh plan: its path, dynamics and references not cached
+            caches.CACHES.clear()  # a fresh plan: its path, dynamics and references not cached
             try:
                 start = time.perf_counter()
                 pipeline.plan(request, robot)

@@ -1,7 +1,7 @@
 """Durations and energies of a fixed set of plans, to show that a change of the code's layout changed no plan.
 
-The set: the built-in ``lift``, ``lift-to-truck`` and ``truck-loading-no-dig``, and 20 seeded random planar
-paths (three waypoints, the tip poses of joint angles drawn inside the ranges, each step at most 0.4 rad a joint).
+The set: the built-in ``lift``, ``lift-to-truck``, ``dig``, ``truck-loading`` and ``truck-loading-no-dig``, and 20
+seeded random planar paths (three waypoints, the tip poses of joint angles drawn inside the ranges, each step at most 0.4 rad a joint).
 
     python benchmarks/plan_fingerprint.py --write before.json      # on the old code
     python benchmarks/plan_fingerprint.py --against before.json    # on the new: the largest relative change
@@ -40,7 +40,8 @@ def random_requests(robot, count: int = RANDOM_PATHS, seed: int = SEED):
 def fingerprint() -> dict[str, dict]:
     """name → {status, time_s, energies} of every plan of the set."""
     robot = load_robot()
-    requests = [(name, load_scenario(name).updated(grid=GRID)) for name in ("lift", "lift-to-truck", "truck-loading-no-dig")]
+    names = ("lift", "lift-to-truck", "dig", "truck-loading", "truck-loading-no-dig")
+    requests = [(name, load_scenario(name).updated(grid=GRID)) for name in names]
     requests += list(random_requests(robot))
     out = {}
     for name, request in requests:

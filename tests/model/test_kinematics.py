@@ -116,8 +116,7 @@ def test_kept_link_frames_are_the_frames_of_those_angles_and_of_that_robot():
     for shift in range(8):
         kinematics.link_frames_by_component(arm, big + shift)
     assert 0 < kinematics._MEMO._bytes <= kinematics.FRAMES_KEPT_BYTES
-    assert kinematics._MEMO._bytes == sum(
-        entry[1].nbytes + sum(a.nbytes for a in entry[2]) for entry in kinematics._MEMO._kept.values())
+    assert kinematics._MEMO._bytes == sum(kinematics._nbytes(frames) for frames in kinematics._MEMO._items.values())
 
 
 @pytest.mark.skipif(kinematics.EXTENSION is None,

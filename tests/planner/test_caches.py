@@ -3,12 +3,15 @@ made without them, number for number; what a result depends on is in its key."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from _core import lift, robot
 
 from workbench.model.robot import load_robot
-from workbench.planner import leg, pipeline
+from workbench.planner import caches as caches_module
+from workbench.planner import pipeline
 from workbench.planner.caches import PlanCaches
 from workbench.task.curves import PathError
 from workbench.task.scenario import load_scenario
@@ -22,8 +25,10 @@ def test_a_path_is_built_once_per_robot_and_waypoints_and_a_failure_is_not_kept(
     moved = ((wps[0][0] + 0.05,) + tuple(wps[0][1:]),) + wps[1:]
     other = caches.joint_path(robot(), moved)
     assert other is not path and not np.allclose(other.spline(0.0), path.spline(0.0))
-    # Another model object (even of the same URDF) has entries of its own.
-    assert caches.joint_path(load_robot(), wps) is not path
+    # An equal model (the same URDF read again) finds the entry; one with other joint ranges has its own.
+    assert caches.joint_path(load_robot(), wps) is path
+    narrower = replace(robot().limits, lower=robot().limits.lower + 1e-3)
+    assert caches.joint_path(replace(robot(), limits=narrower), wps) is not path
     with pytest.raises(PathError, match="waypoint 1"):
         caches.joint_path(robot(), ((9.0, 0.0, 0.0),) + wps[1:])
     with pytest.raises(PathError, match="waypoint 1"):  # asked again, computed again
@@ -32,18 +37,18 @@ def test_a_path_is_built_once_per_robot_and_waypoints_and_a_failure_is_not_kept(
 
 def test_the_grid_dynamics_are_per_payload_and_grid():
     caches = PlanCaches()
-    path = caches.joint_path(robot(), lift().waypoints)
-    light, heavy = caches.on_grid(robot(), path, 100, 0.0), caches.on_grid(robot(), path, 100, 70.0)
-    assert caches.on_grid(robot(), path, 100, 0.0) is light
+    wps = lift().waypoints
+    light, heavy = caches.on_grid(robot(), wps, 100, 0.0), caches.on_grid(robot(), wps, 100, 70.0)
+    assert caches.on_grid(robot(), wps, 100, 0.0) is light
     assert heavy is not light and np.all(np.abs(heavy.dynamics_mid.g[:, 0]) > np.abs(light.dynamics_mid.g[:, 0]))
-    assert len(caches.on_grid(robot(), path, 50, 0.0).s) == 51
+    assert len(caches.on_grid(robot(), wps, 50, 0.0).s) == 51
 
 
 @pytest.mark.parametrize("scenario", ["lift", "truck-loading-no-dig"])
 def test_plans_from_the_caches_equal_plans_without_them(scenario, monkeypatch):
     """A session's replans (payload, η₁, then a moved waypoint) with everything kept equal the same
     requests planned with every cache emptied first, to rounding."""
-    monkeypatch.setattr(leg, "CACHES", PlanCaches())
+    monkeypatch.setattr(caches_module, "CACHES", PlanCaches())
     base = load_scenario(scenario).updated(grid=120)
     wps = base.waypoints
     moved = wps[:1] + ((wps[1][0] + 0.04,) + tuple(wps[1][1:]),) + wps[2:]
@@ -51,7 +56,7 @@ def test_plans_from_the_caches_equal_plans_without_them(scenario, monkeypatch):
     kept = [pipeline.plan(r, robot()) for r in requests]
     fresh = []
     for r in requests:
-        leg.CACHES.clear()
+        caches_module.CACHES.clear()
         fresh.append(pipeline.plan(r, robot()))
     for a, b in zip(kept, fresh):
         assert a.ok and b.ok, (a.message, b.message)

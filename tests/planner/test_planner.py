@@ -5,7 +5,7 @@ import pytest
 from _core import lift, random_waypoints, robot
 from _toppra_reference import toppra_duration
 
-from workbench.planner import leg
+from workbench.planner import caches
 from workbench.planner.outcome import PlanStatus
 from workbench.planner.pipeline import plan
 from workbench.planner.verify import finite_differences
@@ -320,7 +320,7 @@ def test_clarabel_plans_the_lift_at_the_papers_grid_as_the_banded_back_end(eta):
     import warnings
 
     request = lift().updated(eta=eta, grid=1000)
-    leg.CACHES.clear()
+    caches.CACHES.clear()
     banded = plan(request, robot())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "Solution may be inaccurate": the time-domain check decides

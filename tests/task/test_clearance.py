@@ -222,9 +222,9 @@ def test_truck_loading_is_clear_and_a_low_return_through_the_trucks_side_is_refu
 def test_a_path_is_checked_once_however_often_its_timing_is_replanned(robot, monkeypatch):
     """Payload and η₁ move the timing, not the path: the pipeline's cache measures the lift-to-truck path
     once; a moved waypoint or another scene is measured afresh."""
-    from workbench.planner import leg
+    from workbench.planner import caches
 
-    monkeypatch.setattr(leg, "CACHES", PlanCaches())
+    monkeypatch.setattr(caches, "CACHES", PlanCaches())
     calls = []
     measure = clearance.clearance_of_configurations
     monkeypatch.setattr(clearance, "clearance_of_configurations", lambda *a, **k: calls.append(1) or measure(*a, **k))

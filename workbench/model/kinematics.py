@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import hashlib
 import os
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from workbench.model.memo import LruCache
 from workbench.model.robot import Link, RobotDescriptionError, RobotModel
 
 try:
@@ -46,57 +45,19 @@ FRAMES_KEPT_BYTES = 16 * 2**20
 """Most bytes of link frames kept for joint-angle sets met again (:func:`link_frames_by_component`)."""
 
 
-class _FrameMemo:
-    """The link frames of the most recent (robot, q), up to :data:`FRAMES_KEPT_BYTES`, thread-safe.
-
-    A plan asks for the same samples' frames several times (the dynamics, the gravity torque, the tip
-    pose, the hydraulics), and for the dense path's too (the clearance). q is matched by its bytes; the
-    arrays handed out are read-only, as they are shared.
-    """
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._kept: OrderedDict[tuple, tuple[RobotModel, np.ndarray, tuple[np.ndarray, np.ndarray]]] = OrderedDict()
-        self._bytes = 0
-
-    def get(self, robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q = np.ascontiguousarray(q, dtype=float)
-        key = (id(robot), q.shape, hashlib.blake2b(q.data, digest_size=16).digest())
-        with self._lock:
-            hit = self._kept.get(key)
-            if hit is not None and hit[0] is robot and np.array_equal(hit[1], q):
-                self._kept.move_to_end(key)
-                return hit[2]
-        frames = _frames(robot, q)
-        for a in frames:
-            a.flags.writeable = False
-        size = _nbytes(q, frames)
-        if size > FRAMES_KEPT_BYTES:
-            return frames
-        with self._lock:
-            self._drop(self._kept.pop(key, None))  # another robot's at the same id, or another thread's
-            self._kept[key] = (robot, q.copy(), frames)
-            self._bytes += size
-            while self._bytes > FRAMES_KEPT_BYTES:
-                self._drop(self._kept.popitem(last=False)[1])
-        return frames
-
-    def _drop(self, entry: tuple[RobotModel, np.ndarray, tuple[np.ndarray, np.ndarray]] | None) -> None:
-        if entry is not None:
-            self._bytes -= _nbytes(entry[1], entry[2])
+def _nbytes(entry: tuple[np.ndarray, np.ndarray]) -> int:
+    return sum(a.nbytes for a in entry)
 
 
-def _nbytes(q: np.ndarray, frames: tuple[np.ndarray, np.ndarray]) -> int:
-    """Bytes an entry of the memory holds: its q and its frames."""
-    return q.nbytes + sum(a.nbytes for a in frames)
-
-
-_MEMO = _FrameMemo()
+_MEMO: LruCache[tuple[np.ndarray, np.ndarray]] = LruCache(1024, FRAMES_KEPT_BYTES, _nbytes)
+"""The link frames of recent (robot, q), by the robot's key and q's shape and bytes. A plan asks for the same
+samples' frames several times (the dynamics, the gravity torque, the tip pose, the hydraulics), and for the
+dense path's too (the clearance); the arrays handed out are read-only, as they are shared."""
 
 
 def link_frames_by_component(robot: RobotModel, q: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
     """:func:`link_frames` component-major: rotations (n, 3, 3, K) and origins (n, 3, K) for q (K, n),
-    read-only (the last few are kept, see :class:`_FrameMemo`).
+    read-only (the last few are kept, see :data:`_MEMO`).
 
     Whole-row arithmetic over the K samples: numpy's stacked 3×3 products cost about a
     microsecond per matrix, many times this.
@@ -104,7 +65,15 @@ def link_frames_by_component(robot: RobotModel, q: npt.NDArray[np.float64]) -> t
     q = np.atleast_2d(np.asarray(q, float))
     if q.shape[1] != len(robot.links):
         raise ValueError(f"q needs one column for each of the arm's {len(robot.links)} joints, got {q.shape[1]}")
-    return _MEMO.get(robot, q)
+    q = np.ascontiguousarray(q)
+    key = (robot.key, q.shape, hashlib.blake2b(q.data, digest_size=16).digest())
+    return _MEMO.get(key, lambda: _read_only(_frames(robot, q)))
+
+
+def _read_only(frames: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    for a in frames:
+        a.flags.writeable = False
+    return frames
 
 
 def _frames(robot: RobotModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -217,9 +186,10 @@ class PlanarArm:
     @classmethod
     def from_robot(cls, robot: RobotModel) -> PlanarArm:
         """The planar reduction of ``robot`` (cached per robot: IK, paths and dynamics ask often)."""
-        cached = _PLANAR_ARMS.get(id(robot))  # the entry holds the robot: its id is not reused meanwhile
-        if cached is not None:
-            return cached[1]
+        return _PLANAR_ARMS.get(robot.key, lambda: cls._reduced(robot))
+
+    @classmethod
+    def _reduced(cls, robot: RobotModel) -> PlanarArm:
         first = robot.links[0]
         at_base = np.allclose(first.origin_translation, 0, atol=1e-9) and np.allclose(first.origin_rotation, np.eye(3), atol=1e-9)
         if not at_base:
@@ -238,13 +208,11 @@ class PlanarArm:
         )
         for array in (arm.pivot, arm.offsets, arm.signs, arm.vectors):
             array.flags.writeable = False  # shared by every caller
-        if len(_PLANAR_ARMS) > 16:  # a handful of robots per process; never grow without bound
-            _PLANAR_ARMS.clear()
-        _PLANAR_ARMS[id(robot)] = (robot, arm)
         return arm
 
 
-_PLANAR_ARMS: dict[int, tuple[RobotModel, PlanarArm]] = {}  # id(robot) → (robot, its planar arm)
+_PLANAR_ARMS: LruCache[PlanarArm] = LruCache(16)
+"""Each robot's planar reduction, by its key."""
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,7 @@ from workbench.model.hydraulic_state import PumpCircuit
 from workbench.model.hydraulics import HydraulicModel
 from workbench.model.hydraulics_yaml import load_hydraulics
 from workbench.model.machine_hydraulics import MachineHydraulics
+from workbench.model.memo import LruCache, fingerprint
 from workbench.model.swing_drive import SWING_JOINT, SwingDriveError, SwingMotor, load_swing_motor
 
 ROBOT_DESCRIPTION = Path(__file__).resolve().parents[2] / "robot_description"
@@ -177,6 +178,12 @@ class RobotModel:
     def dof(self) -> int:
         return len(self.joint_names)
 
+    @functools.cached_property
+    def key(self) -> str:
+        """:func:`~workbench.model.memo.fingerprint` of the whole description: what results computed from this
+        robot are kept by (an equal robot finds them again; one with other limits does not)."""
+        return fingerprint(self)
+
     @property
     def pump_circuit(self) -> PumpCircuit | None:
         """What the pump feeds, one actuator per joint: the cylinders (the arm), the swing motor and
@@ -316,23 +323,15 @@ def _machine_at(urdf_path: Path) -> RobotModel:
     return load_machine(urdf_path)
 
 
-# id(model) → (model, the model derived from it). The same derived object every time, so what is cached
-# per robot downstream (the objective's references, the planar reduction) is found again; each entry holds
-# its model, so the id is not reused meanwhile.
-_MACHINES: dict[int, tuple[RobotModel, RobotModel]] = {}
-_PLANAR_ARMS: dict[int, tuple[RobotModel, RobotModel]] = {}
+_MACHINES: LruCache[RobotModel] = LruCache(16)
+"""The machine made from each arm (by the arm's key): the same object every time, so what is kept per robot
+object downstream (its link frames' turning parts) is found again."""
+_PLANAR_ARMS: LruCache[RobotModel] = LruCache(16)
+"""The planar arm of each machine, by the machine's key."""
 
 
-def _derived(cache: dict[int, tuple[RobotModel, RobotModel]], model: RobotModel,
-             build: Callable[[RobotModel], RobotModel]) -> RobotModel:
-    entry = cache.get(id(model))
-    if entry is not None and entry[0] is model:
-        return entry[1]
-    derived = build(model)
-    if len(cache) > 16:  # a handful of robots per process; never grow without bound
-        cache.clear()
-    cache[id(model)] = (model, derived)
-    return derived
+def _derived(cache: LruCache[RobotModel], model: RobotModel, build: Callable[[RobotModel], RobotModel]) -> RobotModel:
+    return cache.get(model.key, lambda: build(model))
 
 
 def _optional(entry: dict, key: str, absent: float) -> float:

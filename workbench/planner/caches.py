@@ -5,17 +5,16 @@ and a drag moves one leg of a loading cycle, not the others. :class:`PlanCaches`
 and waypoints, the joint path (IK), its clearance against the scene, its rows' raw material on the
 grid (:class:`~workbench.planner.problem.PathOnGrid`, per payload too) and the task's references.
 
-Entries are keyed by the identity of the robot and path objects they were computed from and
-hold those objects, so no other object can take their ``id`` while the entry lives. A path and its
-grid data are a few hundred kB each, so few are kept (a session's last few paths and payloads); a
-clearance report or a reference is small, and keyed by the waypoints, not the path.
+Entries are keyed by the robot's key (:attr:`~workbench.model.robot.RobotModel.key`) and the waypoints
+(a path is a function of the two), with what else each result depends on (:mod:`workbench.model.memo`). A
+path and its grid data are a few hundred kB each, so few are kept (a session's last few paths and payloads);
+a clearance report or a reference is small.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Hashable
-from typing import TypeVar
+from collections.abc import Callable
 
 import numpy as np
 
@@ -30,37 +29,32 @@ from workbench.task.path import joint_path
 from workbench.task.request import PlanRequest
 from workbench.task.worksite import Scene
 
-V = TypeVar("V")
-
 
 class PlanCaches:
     """The per-path results of recent plans: ``paths`` joint paths and as many paths on a grid, ``small``
     clearance reports and references. Thread-safe."""
 
     def __init__(self, paths: int = 16, small: int = 64) -> None:
-        self._paths: LruCache[tuple[tuple, JointPath]] = LruCache(paths)
-        self._grids: LruCache[tuple[tuple, PathOnGrid]] = LruCache(paths)
-        self._clearances: LruCache[tuple[tuple, ClearanceReport]] = LruCache(small)
-        self._references: LruCache[tuple[tuple, Reference]] = LruCache(small)
-
-    @staticmethod
-    def _kept(cache: LruCache, held: tuple, key: Hashable, compute: Callable[[], V]) -> V:
-        """``compute()`` kept under ``key`` and the identities of the ``held`` objects."""
-        return cache.get((tuple(map(id, held)), key), lambda: (held, compute()))[1]
+        self._paths: LruCache[JointPath] = LruCache(paths)
+        self._grids: LruCache[PathOnGrid] = LruCache(paths)
+        self._clearances: LruCache[ClearanceReport] = LruCache(small)
+        self._references: LruCache[Reference] = LruCache(small)
 
     def joint_path(self, robot: RobotModel, waypoints: tuple) -> JointPath:
         """:func:`~workbench.task.path.joint_path` of the waypoints (a :class:`PathError` is not kept)."""
-        return self._kept(self._paths, (robot,), waypoints, lambda: joint_path(robot, np.array(waypoints)))
+        return self._paths.get((robot.key, waypoints), lambda: joint_path(robot, np.array(waypoints)))
 
-    def clearance(self, robot: RobotModel, scene: Scene | None, waypoints: tuple, path: JointPath) -> ClearanceReport:
-        """:func:`~workbench.task.clearance.path_clearance` of ``path``, the joint path of ``waypoints``, in the scene."""
-        return self._kept(self._clearances, (robot,), (scene, waypoints), lambda: path_clearance(robot, scene, path))
+    def clearance(self, robot: RobotModel, scene: Scene | None, waypoints: tuple) -> ClearanceReport:
+        """:func:`~workbench.task.clearance.path_clearance` of the joint path of ``waypoints`` in the scene."""
+        return self._clearances.get((robot.key, scene, waypoints),
+                                    lambda: path_clearance(robot, scene, self.joint_path(robot, waypoints)))
 
-    def on_grid(self, robot: RobotModel, path: JointPath, grid: int, payload_kg: float,
+    def on_grid(self, robot: RobotModel, waypoints: tuple, grid: int, payload_kg: float,
                 load: SoilCut | None = None) -> PathOnGrid:
-        """:func:`~workbench.planner.problem.path_on_grid` of the path with the payload (kg) and the soil cut."""
-        return self._kept(self._grids, (robot, path), (grid, payload_kg, load),
-                          lambda: path_on_grid(robot, path, grid, payload_kg, load))
+        """:func:`~workbench.planner.problem.path_on_grid` of the joint path of ``waypoints`` with the payload (kg)
+        and the soil cut."""
+        return self._grids.get((robot.key, waypoints, grid, payload_kg, load),
+                               lambda: path_on_grid(robot, self.joint_path(robot, waypoints), grid, payload_kg, load))
 
     def reference(self, robot: RobotModel, request: PlanRequest, compute: Callable[[], Reference]) -> Reference:
         """The task's references, from ``compute()`` on a miss: they depend on the path, the limits and
@@ -68,10 +62,13 @@ class PlanCaches:
         d = request.to_dict()
         keep = ("waypoints", "limits", "limit_set", "gravity", "ignore_torque", "energy", "hydraulics", "soil")
         task = json.dumps({k: d.get(k) for k in keep}, sort_keys=True)
-        task += "" if request.soil_cut is None else repr(request.soil_cut)  # where the soil is
-        return self._kept(self._references, (robot,), (task, min(request.grid, REFERENCE_GRID)), compute)
+        return self._references.get((robot.key, task, request.soil_cut, min(request.grid, REFERENCE_GRID)), compute)
 
     def clear(self) -> None:
         """Forget everything (a cold start)."""
         for cache in (self._paths, self._clearances, self._grids, self._references):
             cache.clear()
+
+
+CACHES = PlanCaches()
+"""The planner's per-path results, shared by every plan of the process."""

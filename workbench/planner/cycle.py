@@ -40,7 +40,8 @@ import numpy.typing as npt
 
 from workbench.model.hydraulic_state import HydraulicState
 from workbench.model.robot import RobotModel, machine_of
-from workbench.planner.leg import CACHES, backend_solve, plan_leg, task_reference
+from workbench.planner import caches
+from workbench.planner.leg import backend_solve, plan_leg, task_reference
 from workbench.planner.outcome import CycleMetrics, PlanOutcome, PlanStatus
 from workbench.planner.trajectory import Samples
 from workbench.planner.verify import Verification
@@ -100,7 +101,7 @@ def dig_fill_kg(dig: PlanRequest, robot: RobotModel) -> float:
     if cut is None:
         return 0.0
     try:
-        path = CACHES.joint_path(robot, dig.waypoints)
+        path = caches.CACHES.joint_path(robot, dig.waypoints)
     except PathError:
         return 0.0
     q = path.evaluate(np.linspace(0.0, 1.0, DENSE_FILL_SAMPLES))[0]
@@ -189,7 +190,7 @@ def cycle_reference(legs: tuple[PlanRequest, ...], robot: RobotModel, backend: s
     total_t = total_e = 0.0
     for leg in legs:
         try:
-            path = CACHES.joint_path(robot, leg.waypoints)
+            path = caches.CACHES.joint_path(robot, leg.waypoints)
             ref = task_reference(leg, robot, path, leg.joint_limits(robot.limits, robot.joint_names), solve)
         except (PathError, RequestError, scp.SolveFailed):
             return None

@@ -17,8 +17,7 @@ from workbench.model.hydraulic_state import hydraulic_state
 from workbench.model.kinematics import bucket_point
 from workbench.model.robot import JointLimits, RobotDescriptionError, RobotModel, machine_of
 from workbench.model.soil import SoilCut
-from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, scp
-from workbench.planner.caches import PlanCaches
+from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, caches, scp
 from workbench.planner.hydraulic_limits import pressure_rows
 from workbench.planner.limits import JerkRows, curvature_jump_scale, torque_rows
 from workbench.planner.objective import (
@@ -52,7 +51,6 @@ TANGENT_PASSES = 2
 """``tangent`` ends at the first verified pass from this one on: the first pass, linearised at the solution without
 jerk rows, is feasible but slow; the second, linearised at the first, is close to where the loop settles. From a
 nearby plan (``warm``) the first pass is already linearised near there: it ends at the first verified pass."""
-CACHES = PlanCaches()  # per-path results kept between plans (joint paths, clearance, grid dynamics, references)
 
 def static_load_check(on_grid: PathOnGrid, request: PlanRequest, limits: JointLimits, robot: RobotModel) -> str | None:
     """Why the arm cannot even move slowly somewhere on the path (its weight, and the soil it cuts, beyond an
@@ -206,7 +204,7 @@ def task_reference(request: PlanRequest, robot: RobotModel, path: JointPath, lim
         time_s, energy = problem.time_and_energy(result.b)
         return Reference(time_s, energy, reference_description(robot.rated_payload_kg, grid))
 
-    return CACHES.reference(robot, request, compute)
+    return caches.CACHES.reference(robot, request, compute)
 
 
 def _plan_with(
@@ -228,12 +226,12 @@ def _plan_with(
         return PlanOutcome(PlanStatus.INVALID_INPUT, f"waypoints: [x, y, z, pitch] needs the machine's swing ({exc})",
                            request)
     try:
-        path = CACHES.joint_path(robot, request.waypoints)
+        path = caches.CACHES.joint_path(robot, request.waypoints)
     except PathError as exc:
         return PlanOutcome(PlanStatus.UNREACHABLE, str(exc), request, limits, waypoint=exc.waypoint, segment=exc.segment,
                            robot=robot)
     # The path, not its timing, meets the obstacles: one check per path, however often it is replanned.
-    clearance = CACHES.clearance(robot, request.scene, request.waypoints, path)
+    clearance = caches.CACHES.clearance(robot, request.scene, request.waypoints)
     if not clearance.ok:
         return PlanOutcome(PlanStatus.UNREACHABLE, clearance.message, request, limits, path, segment=clearance.segment,
                            robot=robot)
@@ -254,7 +252,7 @@ def _plan_with(
         return replace(base, status=PlanStatus.SOLVER_FAILED, message=f"solver failed: {exc.result.message}",
                        solver=report(state, exc.result.status))
 
-    on_grid = CACHES.on_grid(robot, path, request.grid, request.payload_kg, request.soil_cut)
+    on_grid = caches.CACHES.on_grid(robot, request.waypoints, request.grid, request.payload_kg, request.soil_cut)
     reason = static_load_check(on_grid, request, limits, robot)
     if reason:
         return replace(base, message=reason)
