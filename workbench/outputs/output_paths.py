@@ -5,7 +5,7 @@ a :class:`~workbench.task.request.RequestError` naming the option and the path.
 cannot be replaced, the same file for two outputs), :func:`check_not_input` (an output that would
 overwrite the input read), :func:`check_new_directory` (a ROS 2 bag's
 path, which must not exist yet) and :func:`check_output_dir` (``sweep``'s folder, created if
-missing). Used by :mod:`workbench.cli` before it plans.
+missing). Checked before planning, so that a plan is never made to be lost.
 """
 
 from __future__ import annotations

@@ -10,9 +10,8 @@ counts as *flat* (T moves less than :data:`FLAT_TOLERANCE` over η₁) and as
 (:func:`front_payloads`): one front per load on the same path, so a heavier
 load visibly costs time at η₁ < 1.
 
-Used by ``workbench sweep`` (:mod:`workbench.studies.sweep`; its table and fidelity notes in :mod:`workbench.studies.sweep_report`)
-and by the workbench's Trade-off tab (:mod:`workbench.app.analysis`).
-Pure Python; planning is the caller's (:func:`compute_front` takes the planner).
+Pure Python; planning is the caller's (:func:`compute_front` takes the planner), so a front is computed the
+same way in a process pool, on a cluster or in the workbench.
 
 **Loading cycles.** A request with ``dump_waypoint`` (``truck-loading``) plans as a whole
 cycle (:mod:`workbench.planner.cycle`), and its front is the cycle's: each point's ``time_s``
