@@ -26,6 +26,7 @@ import numpy as np
 
 from workbench.model.robot import load_robot
 from workbench.planner import caches, leg, pipeline, scp
+from workbench.planner.outcome import CycleOutcome
 from workbench.planner.trajectory import TimedTrajectory
 from workbench.task.scenario import load_scenario
 
@@ -154,7 +155,7 @@ def main() -> None:
                 durations[method] = out.time_s
                 first = "/".join(f"{r:.3f}" for r in ratios)
                 cells.append(f"{wall:10.3f} {out.time_s:12.3f} {out.solver.solves:13d} {out.ok!s:>9} {first:>18}")
-            top = "" if out.legs else f"{statistics.median(toppra_time(out.path, out.limits, grid) for _ in range(3)):8.4f}"
+            top = "" if isinstance(out, CycleOutcome) else f"{statistics.median(toppra_time(out.path, out.limits, grid) for _ in range(3)):8.4f}"
             print(f"{name:>14} {grid:5d} {' '.join(cells)} {durations['tangent'] / durations['scp']:9.4f} {top:>8}")
     stage_table(robot, args.eta, args.runs)
 

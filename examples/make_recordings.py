@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench import load_robot, load_scenario, plan
+from workbench import CycleOutcome, load_robot, load_scenario, plan
 
 HERE = Path(__file__).resolve().parent / "recordings"
 RATE_HZ = 50.0
@@ -45,7 +45,8 @@ def planned(name: str) -> tuple[np.ndarray, np.ndarray, tuple[str, ...], list[fl
     out = plan(load_scenario(name).updated(eta=1.0, grid=200, limit_set="machine"), load_robot())
     if not out.ok or out.samples is None or out.robot is None:
         raise SystemExit(f"{name}: {out.message}")
-    return out.samples.t, out.samples.q, out.robot.joint_names, [leg.time_s for leg in out.legs] or [out.time_s]
+    legs = [leg.time_s for leg in out.legs] if isinstance(out, CycleOutcome) else [out.time_s]
+    return out.samples.t, out.samples.q, out.robot.joint_names, legs
 
 
 def resampled(t: np.ndarray, q: np.ndarray, clock: np.ndarray) -> np.ndarray:

@@ -13,7 +13,8 @@ The public API, imported on first use (``import workbench`` itself loads nothing
 - :func:`load_scenario` → :class:`PlanRequest` (a built-in name or a scenario / trajectory file;
   the file's JSON Schema is ``workbench/task/scenario.schema.json``).
 - :func:`plan` (or :class:`WarmPlanner` for a series of nearby requests) → :class:`PlanOutcome`,
-  whose :class:`PlanStatus` says how it ended; bad input is :class:`RequestError`.
+  whose :class:`PlanStatus` says how it ended (a loading cycle's a :class:`CycleOutcome`, with its
+  legs and metrics); bad input is :class:`RequestError`.
 - :func:`ratio_names` labels the verification's peak ratios (joints, cylinders, pump).
 - :func:`read_recording` → :class:`~workbench.scoring.recording.Recording` (an operator's run from a CSV,
   trajectory file or ROS 2 bag, checked); :func:`score_run` → :class:`~workbench.scoring.comparison.Score`,
@@ -37,6 +38,7 @@ _HOMES = {
     "plan": "workbench.planner.pipeline",
     "WarmPlanner": "workbench.planner.pipeline",
     "PlanOutcome": "workbench.planner.outcome",
+    "CycleOutcome": "workbench.planner.outcome",
     "PlanStatus": "workbench.planner.outcome",
     "ratio_names": "workbench.planner.verify",
     "read_recording": "workbench.scoring.recording",
@@ -44,6 +46,7 @@ _HOMES = {
 }
 
 __all__ = [
+    "CycleOutcome",
     "PlanOutcome",
     "PlanRequest",
     "PlanStatus",
@@ -64,7 +67,7 @@ __all__ = [
 if TYPE_CHECKING:
     from workbench.model.robot import RobotModel, load_machine, load_robot
     from workbench.model.spatial_dynamics import SpatialDynamics
-    from workbench.planner.outcome import PlanOutcome, PlanStatus
+    from workbench.planner.outcome import CycleOutcome, PlanOutcome, PlanStatus
     from workbench.planner.pipeline import WarmPlanner, plan
     from workbench.planner.verify import ratio_names
     from workbench.scoring.comparison import score_run

@@ -15,7 +15,7 @@ import pytest
 from _core import robot
 
 from workbench.planner import cycle as cycle_module
-from workbench.planner.outcome import PlanOutcome, PlanStatus
+from workbench.planner.outcome import CycleOutcome, PlanOutcome, PlanStatus, cycle_metrics
 from workbench.planner.pipeline import plan
 from workbench.planner.verify import HydraulicLimits, verify
 from workbench.task.scenario import load_scenario
@@ -95,7 +95,7 @@ def test_leg_rows_and_starts_place_each_leg_on_the_joined_clock():
     """The cycle's rule of its joined clock, as the app and the trajectory file read it: each leg's rows hold its own
     samples (a later leg's without its first, the previous leg's last), shifted by where the legs before it end."""
     out = cycle()
-    rows, starts = cycle_module.leg_rows(out.legs), cycle_module.leg_starts_s(out.legs)
+    rows, starts = out.leg_rows(), out.leg_starts_s()
     assert rows[-1].stop == len(out.samples.t) and rows[0].start == 0
     for k, (part, leg) in enumerate(zip(leg_slices(out), out.legs)):
         first = 0 if k == 0 else 1
@@ -140,6 +140,18 @@ def test_a_lower_eta_lengthens_the_cycle_and_lowers_its_energy():
         assert energies[hi] >= energies[lo] * (1 - SLACK), energies
     assert times[0] > times[-1] * 1.05 and energies[0] < energies[-1] * 0.7  # and it trades visibly
     assert [out.cycle.tonnes_per_hour for out in outs] == sorted(out.cycle.tonnes_per_hour for out in outs)
+
+
+def test_a_cycle_request_ends_as_a_cycles_outcome_however_it_ends_and_a_path_as_a_paths():
+    """Planned, stopped at a leg or refused before any leg, a cycle request's outcome is a CycleOutcome (its legs
+    so far; metrics only when every leg is planned); one path's is not."""
+    planned, heavy, bad = cycle(), plan(truck_loading(payload_kg=400.0), robot()), plan(truck_loading(dump_waypoint=0),
+                                                                                         robot())
+    assert all(isinstance(o, CycleOutcome) for o in (planned, heavy, bad))
+    assert cycle_metrics(planned) is planned.cycle is not None and len(planned.legs) == 3
+    assert cycle_metrics(heavy) is None and len(heavy.legs) == 1 and cycle_metrics(bad) is None and bad.legs == ()
+    path = plan(load_scenario("lift").updated(grid=100), robot())
+    assert path.ok and not isinstance(path, CycleOutcome) and cycle_metrics(path) is None
 
 
 def test_a_payload_the_arm_cannot_hold_is_refused_naming_the_loaded_leg():

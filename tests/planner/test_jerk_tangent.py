@@ -7,6 +7,7 @@ from _core import lift, random_waypoints, robot
 
 from workbench.planner import scp
 from workbench.planner.limits import JerkRows
+from workbench.planner.outcome import CycleOutcome
 from workbench.planner.pipeline import plan
 from workbench.task.scenario import load_scenario
 
@@ -46,7 +47,7 @@ def test_the_first_pass_verifies_on_the_built_in_tasks(monkeypatch, scenario):
     out = plan(load_scenario(scenario).updated(jerk_method="tangent", grid=1000, eta=0.5), robot())
     assert out.ok, out.message
     assert out.solver.jerk_method == "tangent"
-    assert len(runs) == max(1, len(out.legs))  # one loop per leg
+    assert len(runs) == (len(out.legs) if isinstance(out, CycleOutcome) else 1)  # one loop per leg
     assert_first_passes_verify(runs)
 
 

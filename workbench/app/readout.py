@@ -8,7 +8,7 @@ from workbench.app.state import Change
 from workbench.app.view import PlanView, binding_shares, binding_text
 from workbench.outputs.look import LEG_COLORS
 from workbench.outputs.text import signed
-from workbench.planner.outcome import CycleMetrics, PlanOutcome
+from workbench.planner.outcome import CycleMetrics, PlanOutcome, cycle_metrics
 from workbench.task.request import without_limit
 
 ENERGY_NAMES = {"effort": "dynamic effort ∫Σ((τ−g)/τ̄)² dt", "torque": "torque² ∫Σ(τ/τ̄)² dt"}
@@ -124,8 +124,9 @@ def readout_markdown(view: PlanView, joint_labels: tuple[str, ...], reference: P
         f"**Duration: {view.duration:.2f} s** · Energy: {view.energy:.3f} s "
         f"(optimised: {ENERGY_NAMES.get(measure, measure)})"
     ]
-    if out.cycle is not None:
-        lines.append(cycle_line(out.cycle, measure))
+    metrics = cycle_metrics(out)
+    if metrics is not None:
+        lines.append(cycle_line(metrics, measure))
     if out.energies:
         lines.append(energies_line(out.energies))
     if view.ratios is not None:

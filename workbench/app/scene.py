@@ -24,6 +24,7 @@ from viser.extras import ViserUrdf
 from workbench.app.view import PlanView, pitch_segment, swing_of, task_to_world
 from workbench.outputs.cylinder_look import CylinderHandle, pressure_color
 from workbench.outputs.look import draw_worksite, ground_height, light, load_urdf, path_segments
+from workbench.planner.outcome import cycle_metrics
 from workbench.task.worksite import Scene
 
 ARM_LINKS = ("boom", "arm", "bucket")
@@ -264,7 +265,7 @@ class SceneView:
         """Path polyline (a cycle's legs in their colours) and start/end ghosts of a new plan (and the work
         site of its request)."""
         self.show_obstacles(view.outcome.request.scene)
-        cycle = view.outcome.cycle
+        cycle = cycle_metrics(view.outcome)
         segments, colors = path_segments(list(view.paths), () if cycle is None else cycle.leg_names)
         with self._lock, self.server.atomic():
             if self.path is None or len(self.path.points) != len(segments):

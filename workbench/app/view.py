@@ -18,8 +18,8 @@ from workbench.model.kinematics import PlanarArm, bucket_point
 from workbench.model.robot import JointLimits, RobotModel, has_swing, machine_of, planar_arm_of
 from workbench.model.spatial_dynamics import SpatialDynamics
 from workbench.outputs.cylinder_look import pressure_fractions, world_pins
-from workbench.planner.cycle import leg_firsts, leg_rows
-from workbench.planner.outcome import PlanOutcome
+from workbench.planner.cycle import leg_firsts
+from workbench.planner.outcome import CycleOutcome, PlanOutcome, leg_rows
 
 PATH_POINTS = 240
 """Points of the bucket-tip polyline (of each leg of a loading cycle)."""
@@ -110,7 +110,7 @@ def fault_segment(outcome: PlanOutcome) -> npt.NDArray[np.float64] | None:
         return None
     path = outcome.path
     first = 0
-    if outcome.legs and outcome.request.dump_waypoint is not None:
+    if isinstance(outcome, CycleOutcome) and outcome.legs:
         firsts = _leg_first_waypoints(outcome)
         first = firsts[min(len(outcome.legs), len(firsts)) - 1]
         path = outcome.legs[-1].path
@@ -190,8 +190,9 @@ class PlanView:
 def _gravity_torque(outcome: PlanOutcome, robot: RobotModel, q: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """(K, n) g(q) on the plan's clock, each leg of a cycle with its own payload (the return leg's empty)."""
     zero = np.zeros_like(q)
-    legs = [leg for leg in outcome.legs if leg.samples is not None]
-    if not legs or len(legs) != len(outcome.legs):
+    all_legs = outcome.legs if isinstance(outcome, CycleOutcome) else ()
+    legs = [leg for leg in all_legs if leg.samples is not None]
+    if not legs or len(legs) != len(all_legs):
         return SpatialDynamics(robot, outcome.request.payload_kg).inverse_dynamics(q, zero, zero)
     return np.concatenate([SpatialDynamics(robot, leg.request.payload_kg).inverse_dynamics(q[rows], zero[rows], zero[rows])
                            for leg, rows in zip(legs, leg_rows(legs))])
@@ -211,7 +212,8 @@ def plan_view(outcome: PlanOutcome, robot: RobotModel, preview: bool = False) ->
         machine = machine_of(machine)
     q = sm.q
     tip = bucket_point(machine, q, machine.tip)
-    legs = [leg.path for leg in outcome.legs if leg.path is not None] if outcome.legs else [outcome.path]
+    legs = ([leg.path for leg in outcome.legs if leg.path is not None] if isinstance(outcome, CycleOutcome)
+            and outcome.legs else [outcome.path])
     paths = tuple(_curve(path) for path in legs)
     torque = sm.tau
     if outcome.request.gravity == "compensated":

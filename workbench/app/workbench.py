@@ -47,7 +47,7 @@ from workbench.app.view import PlanView, bucket_length, cylinder_pressure, fault
 from workbench.model.dynamics import holdable_payload_kg
 from workbench.model.robot import DEFAULT_URDF, RobotModel, load_robot, machine_of
 from workbench.planner import BACKENDS, DEFAULT_BACKEND
-from workbench.planner.outcome import PlanOutcome
+from workbench.planner.outcome import CycleOutcome, PlanOutcome, cycle_metrics
 from workbench.planner.pipeline import WarmPlanner
 from workbench.studies import tradeoff
 from workbench.studies.tradeoff import Front, PayloadFronts
@@ -381,10 +381,11 @@ class Workbench(Edits):
         limits = outcome.limits
         if outcome.request.gravity != "included" or limits is None or outcome.samples is None:
             return None
-        names = () if outcome.cycle is None else outcome.cycle.leg_names
         # A cycle's legs that carry the payload: the loaded leg and the dump (a dig takes its soil in as it goes).
-        loaded = [leg.samples.q for leg, name in zip(outcome.legs, names)
-                  if name in ("loaded", "dump") and leg.samples is not None]
+        metrics = cycle_metrics(outcome)
+        loaded = [] if metrics is None or not isinstance(outcome, CycleOutcome) else [
+            leg.samples.q for leg, name in zip(outcome.legs, metrics.leg_names)
+            if name in ("loaded", "dump") and leg.samples is not None]
         q = np.concatenate(loaded) if loaded else outcome.samples.q
         return holdable_payload_kg(outcome.robot or self.robot, q, limits.effort)
 

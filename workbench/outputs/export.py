@@ -12,8 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.planner.cycle import leg_rows, leg_starts_s
-from workbench.planner.outcome import PlanOutcome
+from workbench.planner.outcome import CycleOutcome, PlanOutcome
 from workbench.task.scenario import TRAJECTORY_FORMAT as FORMAT
 
 
@@ -65,7 +64,7 @@ def trajectory_document(outcome: PlanOutcome, joint_names: tuple[str, ...]) -> d
             **(outcome.reference.as_dict() if outcome.reference is not None else {}),
         },
         **({"hydraulics": hydraulics_block(outcome)} if outcome.hydraulic is not None else {}),
-        **({"cycle": cycle_block(outcome)} if outcome.cycle is not None else {}),
+        **({"cycle": cycle_block(outcome)} if isinstance(outcome, CycleOutcome) else {}),
         **({"soil": soil_block(outcome)} if req.soil_cut is not None else {}),
         "solver": {
             "backend": solver.backend,
@@ -80,11 +79,11 @@ def trajectory_document(outcome: PlanOutcome, joint_names: tuple[str, ...]) -> d
     }
 
 
-def cycle_block(outcome: PlanOutcome) -> dict[str, Any]:
+def cycle_block(outcome: CycleOutcome) -> dict[str, Any]:
     """A loading cycle's metrics and where each leg starts on the joined clock."""
     if outcome.cycle is None or outcome.samples is None:
         raise ValueError(f"not a planned cycle: {outcome.message}")
-    starts = leg_starts_s(outcome.legs)
+    starts = outcome.leg_starts_s()
     names = outcome.cycle.leg_names
     return {
         **outcome.cycle.as_dict(),
@@ -100,11 +99,11 @@ def soil_samples(outcome: PlanOutcome) -> tuple[np.ndarray, np.ndarray, np.ndarr
     cut, sm = outcome.request.soil_cut, outcome.samples
     if cut is None or sm is None or outcome.robot is None:
         raise ValueError(f"no soil cut to export: {outcome.message}")
-    if outcome.cycle is None:
+    if not isinstance(outcome, CycleOutcome) or outcome.cycle is None:
         depth, force, _ = cut.along(outcome.robot, sm.q, sm.qd)
         fill = cut.fill_kg(outcome.robot, sm.q)
     else:  # the dig cuts; the loaded leg and the dump carry what it took in; the return is empty
-        rows, names = leg_rows(outcome.legs), outcome.cycle.leg_names
+        rows, names = outcome.leg_rows(), outcome.cycle.leg_names
         depth, force, fill = np.zeros(len(sm.t)), np.zeros((len(sm.t), 3)), np.zeros(len(sm.t))
         dig = rows[names.index("dig")]
         depth[dig], force[dig], _ = cut.along(outcome.robot, sm.q[dig], sm.qd[dig])

@@ -20,7 +20,7 @@ import numpy as np
 
 from workbench.model.kinematics import machine_tip_pose, tip_pose
 from workbench.model.robot import RobotModel, has_swing
-from workbench.planner.outcome import PlanOutcome
+from workbench.planner.outcome import CycleOutcome, PlanOutcome, cycle_metrics
 from workbench.task.request import RequestError
 
 DEFAULT_FPS = 30.0
@@ -56,7 +56,7 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
 
     check_replay(outcome, fps)
     samples = outcome.samples
-    paths = [leg.path for leg in outcome.legs] if outcome.legs else [outcome.path]
+    paths = [leg.path for leg in outcome.legs] if isinstance(outcome, CycleOutcome) and outcome.legs else [outcome.path]
     if samples is None or any(p is None for p in paths):
         raise ValueError(f"no trajectory to replay: {outcome.message}")
     robot = outcome.robot or robot
@@ -76,7 +76,8 @@ def replay_html(outcome: PlanOutcome, robot: RobotModel, fps: float = DEFAULT_FP
         names = robot.joint_names
         order = [names.index(n) if n in names else len(names) for n in urdf.get_actuated_joint_names()]
         curves = [world_points(path.cartesian(np.linspace(0.0, 1.0, 200))) for path in paths]  # type: ignore[union-attr]
-        segments, colors = path_segments(curves, () if outcome.cycle is None else outcome.cycle.leg_names)
+        metrics = cycle_metrics(outcome)
+        segments, colors = path_segments(curves, () if metrics is None else metrics.leg_names)
         server.scene.add_line_segments("/path", segments, colors=colors, thickness=3.0, thickness_units="screen")
         tip = server.scene.add_icosphere("/tip", radius=0.04, color=(220, 40, 40))
         from workbench.task.work_bounds import replay_frame_count

@@ -9,7 +9,7 @@ import numpy as np
 from workbench.model.robot import JointLimits, RobotModel
 from workbench.outputs.export import soil_samples
 from workbench.outputs.text import signed
-from workbench.planner.outcome import PlanOutcome
+from workbench.planner.outcome import PlanOutcome, cycle_metrics
 from workbench.planner.verify import ratio_names
 from workbench.task.request import LIMIT_UNITS, PlanRequest, without_limit
 
@@ -71,8 +71,8 @@ def plan_text(outcome: PlanOutcome, robot: RobotModel) -> str:
                 f"hydraulics: pressure {pressure} of relief, pump flow {100 * ver.ratios['pump_flow'][0]:.1f}%, "
                 f"pump power {100 * ver.ratios['pump_power'][0]:.1f}% of {outcome.power_w / 1e3:g} kW"
             )
-        if outcome.cycle is not None:
-            c = outcome.cycle
+        c = cycle_metrics(outcome)
+        if c is not None:
             legs = " + ".join(f"{t:.2f}" for t in c.leg_times_s)
             per_tonne = "" if c.energy_per_tonne is None else (
                 f", energy {_per_tonne(c.energy_per_tonne, outcome.request.energy)} ({outcome.request.energy})"

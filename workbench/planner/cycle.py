@@ -20,10 +20,10 @@ w is the same on all and ``w·ΣT + (1 − w)·ΣE``, the normalised objective o
 minimised leg by leg (the legs meet at rest, so they do not constrain each other). So the legs
 can be planned at once, in threads (:func:`leg_threads`), with the same outcome.
 
-The cycle's outcome is a :class:`~workbench.planner.outcome.PlanOutcome` whose samples,
+The cycle's outcome is a :class:`~workbench.planner.outcome.CycleOutcome`, whose samples,
 verification, hydraulic state, duration and energies are the legs' joined on one clock (each leg
 follows the previous one's last sample); its ``path``, ``problem``, ``trajectory`` and ``b`` are
-the loaded leg's, and ``legs`` holds every leg's outcome.
+the first leg's, ``legs`` holds every leg's outcome and ``cycle`` the cycle's metrics.
 """
 
 from __future__ import annotations
@@ -31,18 +31,16 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import fields, replace
 
 import numpy as np
-import numpy.typing as npt
 
 from workbench.model.hydraulic_state import HydraulicState
 from workbench.model.robot import RobotModel, machine_of
 from workbench.planner import caches
 from workbench.planner.leg import backend_solve, plan_leg, task_reference
-from workbench.planner.outcome import CycleMetrics, PlanOutcome, PlanStatus
+from workbench.planner.outcome import CycleMetrics, CycleOutcome, PlanOutcome, PlanStatus, leg_starts_s
 from workbench.planner.trajectory import Samples
 from workbench.planner.verify import Verification
 from workbench.task.curves import PathError
@@ -108,14 +106,14 @@ def dig_fill_kg(dig: PlanRequest, robot: RobotModel) -> float:
     return float(cut.fill_kg(robot, q)[-1])
 
 
-def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: PlanOutcome | None = None) -> PlanOutcome:
+def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: CycleOutcome | None = None) -> CycleOutcome:
     """Plan a loading cycle (see the module's docstring); ``warm``: a cycle's previous outcome."""
 
     try:
         plan_robot = machine_of(robot) if request.spatial else robot
         request = request.validate(plan_robot.joint_names)
     except RequestError as exc:
-        return PlanOutcome(PlanStatus.INVALID_INPUT, str(exc), request)
+        return CycleOutcome(PlanStatus.INVALID_INPUT, str(exc), request)
     legs: tuple[PlanRequest, ...] = cycle_legs(request, plan_robot)
     reference = cycle_reference(legs, plan_robot, backend)
     if reference is not None:
@@ -126,7 +124,7 @@ def plan_cycle(request: PlanRequest, robot: RobotModel, backend: str, warm: Plan
     for name, leg, first, out in zip(leg_names(request), legs, leg_firsts(request), planned):
         if not out.ok:
             where = f"{name} (waypoints {first + 1}–{first + len(leg.waypoints)})"
-            return replace(out, request=request, message=f"{where}: {renumbered(out.message, first)}",
+            return CycleOutcome.of(out, request=request, message=f"{where}: {renumbered(out.message, first)}",
                            waypoint=None if out.waypoint is None else out.waypoint + first,
                            segment=None if out.segment is None else out.segment + first, legs=tuple(outcomes) + (out,))
         outcomes.append(out)
@@ -210,25 +208,7 @@ def _passes(request: PlanRequest, first: PlanOutcome, loaded_kg: float) -> int |
     return math.ceil(scene.truck.bed.volume_m3 * cut.density_kg_m3(robot) / loaded_kg)
 
 
-def leg_starts_s(legs: Sequence[PlanOutcome]) -> npt.NDArray[np.float64]:
-    """(L,) when each planned leg starts on the cycle's joined clock (s): where the one before it ends."""
-    return np.cumsum([0.0] + [float(leg.samples.t[-1]) for leg in legs[:-1] if leg.samples is not None])
-
-
-def leg_rows(legs: Sequence[PlanOutcome]) -> list[slice]:
-    """Each planned leg's rows of the cycle's joined samples: every later leg's first sample, the previous leg's
-    last pose at rest, is not repeated there."""
-    rows, start = [], 0
-    for i, leg in enumerate(legs):
-        if leg.samples is None:
-            raise ValueError("every leg must be planned")
-        count = len(leg.samples.t) - (1 if i > 0 else 0)
-        rows.append(slice(start, start + count))
-        start += count
-    return rows
-
-
-def joined(request: PlanRequest, legs: list[PlanOutcome]) -> PlanOutcome:
+def joined(request: PlanRequest, legs: list[PlanOutcome]) -> CycleOutcome:
     """The cycle's outcome from its verified legs (each leg's first sample, the previous leg's last
     pose at rest, is dropped from the joined clock)."""
     samples = [leg.samples for leg in legs if leg.samples is not None]
@@ -277,6 +257,6 @@ def joined(request: PlanRequest, legs: list[PlanOutcome]) -> PlanOutcome:
     messages = [leg.message for leg in legs]
     message = messages[0] if len(set(messages)) == 1 else "; ".join(
         f"{name}: {m}" for name, m in zip(names, messages))
-    return replace(legs[0], request=request, message=message, samples=joined_samples, verification=ver,
+    return CycleOutcome.of(legs[0], request=request, message=message, samples=joined_samples, verification=ver,
                    hydraulic=hydraulic, energies=energies, time_s=time_s, energy=energy, solver=solver,
                    legs=tuple(legs), cycle=metrics, warm_started=any(leg.warm_started for leg in legs))

@@ -4,6 +4,7 @@ outcome of one path's plan or of a loading cycle's (with the cycle's metrics).""
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -84,8 +85,6 @@ class PlanOutcome:
         power_w: the available pump power the plan respects (W), or None.
         warm_started: the convex loop started from another plan's profile (``warm`` in :func:`plan`).
         robot: the model it was planned on (the machine with its swing for ``(x, y, z, pitch)`` waypoints).
-        legs: a loading cycle's (loaded, dump, return) outcomes (:mod:`workbench.planner.cycle`), else empty.
-        cycle: a loading cycle's metrics, else None.
     """
 
     status: PlanStatus
@@ -113,12 +112,62 @@ class PlanOutcome:
     power_w: float | None = None
     warm_started: bool = False
     robot: RobotModel | None = None
-    legs: tuple[PlanOutcome, ...] = ()
-    cycle: CycleMetrics | None = None
 
     @property
     def ok(self) -> bool:
         return self.status is PlanStatus.OK
+
+
+@dataclass(frozen=True)
+class CycleOutcome(PlanOutcome):
+    """A loading cycle's outcome (:mod:`workbench.planner.cycle`): its samples, verification, hydraulic state,
+    duration and energies are the legs' joined on one clock, each leg following the previous one's last
+    sample (:meth:`leg_starts_s`, :meth:`leg_rows`).
+
+    Attributes:
+        legs: every leg's outcome in order, up to and with the first that failed (none if the request was
+            refused before any was planned).
+        cycle: the cycle's metrics, None unless every leg was planned.
+    """
+
+    legs: tuple[PlanOutcome, ...] = ()
+    cycle: CycleMetrics | None = None
+
+    @classmethod
+    def of(cls, outcome: PlanOutcome, **changes) -> CycleOutcome:
+        """``outcome``'s fields with ``changes`` (a leg's outcome made the cycle's)."""
+        return cls(**{f.name: getattr(outcome, f.name) for f in fields(PlanOutcome)} | changes)
+
+    def leg_starts_s(self) -> np.ndarray:
+        """(L,) when each leg starts on the joined clock (s)."""
+        return leg_starts_s(self.legs)
+
+    def leg_rows(self) -> list[slice]:
+        """Each leg's rows of the joined samples."""
+        return leg_rows(self.legs)
+
+
+def cycle_metrics(outcome: PlanOutcome) -> CycleMetrics | None:
+    """A planned cycle's metrics; None for one path's outcome, or a cycle stopped at a leg."""
+    return outcome.cycle if isinstance(outcome, CycleOutcome) else None
+
+
+def leg_starts_s(legs: Sequence[PlanOutcome]) -> np.ndarray:
+    """(L,) when each planned leg starts on a cycle's joined clock (s): where the one before it ends."""
+    return np.cumsum([0.0] + [float(leg.samples.t[-1]) for leg in legs[:-1] if leg.samples is not None])
+
+
+def leg_rows(legs: Sequence[PlanOutcome]) -> list[slice]:
+    """Each planned leg's rows of a cycle's joined samples: every later leg's first sample, the previous leg's
+    last pose at rest, is not repeated there."""
+    rows, start = [], 0
+    for i, leg in enumerate(legs):
+        if leg.samples is None:
+            raise ValueError("every leg must be planned")
+        count = len(leg.samples.t) - (1 if i > 0 else 0)
+        rows.append(slice(start, start + count))
+        start += count
+    return rows
 
 
 @dataclass(frozen=True)

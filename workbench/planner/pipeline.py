@@ -12,7 +12,7 @@ from workbench.model.robot import RobotModel
 from workbench.planner import DEFAULT_BACKEND
 from workbench.planner.cycle import plan_cycle
 from workbench.planner.leg import plan_leg
-from workbench.planner.outcome import PlanOutcome
+from workbench.planner.outcome import CycleOutcome, PlanOutcome
 from workbench.task.request import PlanRequest
 
 MAX_WARM_CHAIN = 16  # warm-started plans in a row (WarmPlanner) before one from scratch
@@ -26,7 +26,7 @@ def plan(
     (:func:`~workbench.planner.leg.plan_leg`, which says how the back ends and ``warm`` are used).
     """
     if request.dump_waypoint is not None:
-        return plan_cycle(request, robot, backend, warm)
+        return plan_cycle(request, robot, backend, warm if isinstance(warm, CycleOutcome) else None)
     return plan_leg(request, robot, backend, warm)
 
 

@@ -44,6 +44,7 @@ class Job:
 def run_job(job: Job) -> dict:
     """Plan one row (in a worker process, or in this one with one worker)."""
     from workbench.model.robot import bundled_robot
+    from workbench.planner.outcome import cycle_metrics
     from workbench.planner.pipeline import plan
     from workbench.planner.verify import ratio_names
 
@@ -57,7 +58,7 @@ def run_job(job: Job) -> dict:
     ver = out.verification
     return {
         **row,
-        **(cycle_columns(out.cycle) if row["cycle"] else {}),
+        **(cycle_columns(cycle_metrics(out)) if row["cycle"] else {}),
         "time_s": out.time_s,
         "energy": out.energy,
         "hydraulic_energy_j": out.energies.get("hydraulic_j", math.nan),
@@ -67,7 +68,7 @@ def run_job(job: Job) -> dict:
         "peak_acceleration_ratio": float(ver.ratios["acceleration"].max()) if ver else math.nan,
         "peak_jerk_ratio": float(ver.ratios["jerk"].max()) if ver else math.nan,
         # A cycle that stopped at a leg has that leg's verification: it is no verified cycle.
-        "verified": bool(ver is not None and ver.passed and (not row["cycle"] or out.cycle is not None)),
+        "verified": bool(ver is not None and ver.passed and (not row["cycle"] or cycle_metrics(out) is not None)),
         "plan_time_s": out.solver.plan_time_s if out.solver else math.nan,
         "scp_iterations": out.solver.scp_iterations if out.solver else 0,
         "status": out.status.value,

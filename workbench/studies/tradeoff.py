@@ -147,7 +147,9 @@ class FrontPoint:
     def of(cls, eta: float, outcome: PlanOutcome) -> FrontPoint:
         """The point of ``outcome``, planned at ``eta`` (a cycle's with its metrics)."""
         ver = outcome.verification
-        cycle = outcome.cycle
+        from workbench.planner.outcome import cycle_metrics
+
+        cycle = cycle_metrics(outcome)
         return cls(
             float(eta),
             float(outcome.time_s),
