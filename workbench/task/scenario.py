@@ -22,6 +22,7 @@ from __future__ import annotations
 import ast
 import inspect
 import json
+import typing
 from dataclasses import MISSING, fields, is_dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -46,7 +47,7 @@ from workbench.task.request_errors import MAX_QUOTE, shorten, shorten_path
 from workbench.task.scenario_errors import MAX_DEPTH as MAX_DEPTH  # re-exported: the limit belongs to the file format
 from workbench.task.scenario_errors import Schema, decode, utf8
 from workbench.task.work_bounds import COORDINATE_RANGE_M, PITCH_RANGE_RAD
-from workbench.task.worksite import MAX_KEEP_OUT, SCENE_RANGES
+from workbench.task.worksite import SCENE_RANGES
 
 MAX_SCENARIO_BYTES = 1_000_000
 """Largest scenario file (and largest ``request`` block of a trajectory file), bytes; refused before reading."""
@@ -88,74 +89,41 @@ GravityChoice, JerkMethodChoice, EnergyChoice, LimitSetChoice, SoilChoice = (
     _choice(k) for k in ("gravity", "jerk_method", "energy", "limit_set", "soil"))
 
 
-def _scene_number(kind: str) -> Any:
-    lo, hi = SCENE_RANGES[kind]
-    return Annotated[float, msgspec.Meta(extra_json_schema={"minimum": lo, "maximum": hi})]
+def _scene_struct(cls: type, path: str, made: dict[str, tuple[type, type]]) -> type:
+    """The msgspec struct of scene class ``cls`` (at ``path`` in the file), made from its declaration
+    (:func:`~workbench.task.worksite.measured`): absent fields UNSET, so the dataclass's own defaults apply;
+    ``made`` gains it and the structs of the classes it holds, by path."""
+    members: list[tuple[Any, ...]] = []
+    for f in fields(cls):
+        kind, may_be_none = worksite.scene_field_type(cls, f.name)
+        wire = _scene_wire(kind, f, f"{path}.{f.name}", made)
+        wire = wire | None if may_be_none else wire
+        required = f.default is MISSING and f.default_factory is MISSING
+        members.append((f.name, wire) if required else (f.name, wire | UnsetType, UNSET))
+    struct = msgspec.defstruct(cls.__name__, members, forbid_unknown_fields=True, module=__name__)
+    made[path] = (struct, cls)
+    return struct
 
 
-Metres, Size, Depth, FloorHeight, Gap, Yaw, Margin = (
-    _scene_number(k) for k in ("coordinate_m", "size_m", "depth_m", "floor_height_m", "gap_m", "yaw_rad", "margin_m"))
-Name = Annotated[str, msgspec.Meta(extra_json_schema={"minLength": 1, "maxLength": MAX_QUOTE})]
+def _scene_wire(kind: Any, f: Any, path: str, made: dict[str, tuple[type, type]]) -> Any:
+    """The JSON type of one scene field of declared type ``kind`` (its None aside)."""
+    if is_dataclass(kind):
+        return _scene_struct(kind, path, made)  # type: ignore[arg-type]
+    if kind is str:
+        return Annotated[str, msgspec.Meta(extra_json_schema={"minLength": 1, "maxLength": MAX_QUOTE})]
+    args = typing.get_args(kind)
+    if args[-1:] == (Ellipsis,):
+        return Annotated[list[_scene_struct(args[0], path, made)],  # type: ignore[misc]
+                         msgspec.Meta(extra_json_schema={"maxItems": f.metadata["most"]})]
+    lo, hi = SCENE_RANGES[f.metadata["kind"]]
+    number = Annotated[float, msgspec.Meta(extra_json_schema={"minimum": lo, "maximum": hi})]
+    return tuple[(number,) * len(args)] if args else number  # type: ignore[misc]
 
 
-class DigArea(msgspec.Struct, forbid_unknown_fields=True):
-    x_m: tuple[Metres, Metres]
-    y_m: tuple[Metres, Metres] | UnsetType = UNSET
-    depth_m: Depth | UnsetType = UNSET
-
-
-class Ground(msgspec.Struct, forbid_unknown_fields=True):
-    height_m: Metres | UnsetType = UNSET
-    dig_area: DigArea | None | UnsetType = UNSET
-
-
-class TruckBed(msgspec.Struct, forbid_unknown_fields=True):
-    length_m: Size | UnsetType = UNSET
-    width_m: Size | UnsetType = UNSET
-    floor_height_m: FloorHeight | UnsetType = UNSET
-    side_height_m: Size | UnsetType = UNSET
-    wall_m: Size | UnsetType = UNSET
-
-
-class TruckCab(msgspec.Struct, forbid_unknown_fields=True):
-    length_m: Size | UnsetType = UNSET
-    width_m: Size | UnsetType = UNSET
-    height_m: Size | UnsetType = UNSET
-    gap_m: Gap | UnsetType = UNSET
-
-
-class Truck(msgspec.Struct, forbid_unknown_fields=True):
-    position_m: tuple[Metres, Metres]
-    yaw_rad: Yaw | UnsetType = UNSET
-    bed: TruckBed | UnsetType = UNSET
-    cab: TruckCab | None | UnsetType = UNSET
-
-
-class KeepOut(msgspec.Struct, forbid_unknown_fields=True):
-    name: Name
-    center_m: tuple[Metres, Metres, Metres]
-    size_m: tuple[Size, Size, Size]
-    yaw_rad: Yaw | UnsetType = UNSET
-
-
-class Scene(msgspec.Struct, forbid_unknown_fields=True):
-    ground: Ground | None | UnsetType = UNSET
-    truck: Truck | None | UnsetType = UNSET
-    keep_out: Annotated[list[KeepOut], msgspec.Meta(extra_json_schema={"maxItems": MAX_KEEP_OUT})] | UnsetType = UNSET
-    margin_m: Margin | UnsetType = UNSET
-
-
-SCENE_STRUCTS: dict[str, tuple[type, type]] = {
-    "scene": (Scene, worksite.Scene),
-    "scene.ground": (Ground, worksite.Ground),
-    "scene.ground.dig_area": (DigArea, worksite.DigArea),
-    "scene.truck": (Truck, worksite.Truck),
-    "scene.truck.bed": (TruckBed, worksite.TruckBed),
-    "scene.truck.cab": (TruckCab, worksite.TruckCab),
-    "scene.keep_out": (KeepOut, worksite.KeepOut),
-}
-"""The scene's schema, by its path in the file: each struct (absent fields UNSET, so the dataclass's own
-defaults apply) and the :mod:`workbench.task.worksite` dataclass it decodes to."""
+SCENE_STRUCTS: dict[str, tuple[type, type]] = {}
+"""The scene's schema, by its path in the file: each struct, made from the :mod:`workbench.task.worksite`
+dataclass it decodes to (its one declaration)."""
+Scene = _scene_struct(worksite.Scene, "scene", SCENE_STRUCTS)
 _SCENE_CLASSES = {struct: target for struct, target in SCENE_STRUCTS.values()}
 
 

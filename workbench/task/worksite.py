@@ -21,7 +21,9 @@ can pass over it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import types
+import typing
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from typing import Any
 
 import numpy as np
@@ -49,15 +51,23 @@ MAX_KEEP_OUT = 100
 """Most keep-out boxes in a scene."""
 
 
+def measured(kind: str | None = None, default: Any = MISSING, span: bool = False, most: int | None = None) -> Any:
+    """A scene field declared once for its checks and its file schema: its numbers are of ``kind``
+    (:data:`SCENE_RANGES`), a ``span`` is ``[low, high]`` with high at least a size above low, and ``most``
+    bounds a list's length. ``default``: the field's default (none: the field is required)."""
+    meta = {"kind": kind, "span": span, "most": most}
+    return field(metadata=meta) if default is MISSING else field(default=default, metadata=meta)
+
+
 @dataclass(frozen=True)
 class DigArea:
     """Where the bucket may go below the ground: a box dug out of it, from the surface to its floor."""
 
-    x_m: tuple[float, float]
+    x_m: tuple[float, float] = measured("coordinate_m", span=True)
     """(x_min, x_max) of the dug-out box in base_link (m)."""
-    y_m: tuple[float, float] = (-1.0, 1.0)
+    y_m: tuple[float, float] = measured("coordinate_m", (-1.0, 1.0), span=True)
     """(y_min, y_max) of the dug-out box (m)."""
-    depth_m: float = 2.0
+    depth_m: float = measured("depth_m", 2.0)
     """Depth of its floor below the ground surface (m)."""
 
 
@@ -65,7 +75,7 @@ class DigArea:
 class Ground:
     """The ground: solid below ``height_m`` except in the dig area."""
 
-    height_m: float = 0.0
+    height_m: float = measured("height_m", 0.0)
     """z of the ground surface in base_link (m); the tracks stand on 0."""
     dig_area: DigArea | None = None
     """The dug-out box; None: nothing may go below the surface."""
@@ -75,15 +85,15 @@ class Ground:
 class TruckBed:
     """The truck's bed (skip): a floor on a solid chassis and four side walls."""
 
-    length_m: float = 1.2
+    length_m: float = measured("size_m", 1.2)
     """Outer length along the truck (m). Assumed: a 1 t carrier dumper's skip."""
-    width_m: float = 1.0
+    width_m: float = measured("size_m", 1.0)
     """Outer width across the truck (m). Assumed."""
-    floor_height_m: float = 0.55
+    floor_height_m: float = measured("floor_height_m", 0.55)
     """Height of the bed's floor above the ground (m); everything below it (chassis, tracks) is solid. Assumed."""
-    side_height_m: float = 0.35
+    side_height_m: float = measured("size_m", 0.35)
     """Height of the side walls above the floor (m): the rim is at floor + side. Assumed."""
-    wall_m: float = 0.04
+    wall_m: float = measured("size_m", 0.04)
     """Thickness of the side walls (m). Assumed."""
 
     @property
@@ -96,13 +106,13 @@ class TruckBed:
 class TruckCab:
     """The truck's cab (or engine and operator's platform): a box ahead of the bed, standing on the ground."""
 
-    length_m: float = 0.6
+    length_m: float = measured("size_m", 0.6)
     """Length along the truck (m). Assumed."""
-    width_m: float = 1.0
+    width_m: float = measured("size_m", 1.0)
     """Width across the truck (m). Assumed."""
-    height_m: float = 1.5
+    height_m: float = measured("size_m", 1.5)
     """Height of its top above the ground (m), a carrier's roll-over frame. Assumed."""
-    gap_m: float = 0.1
+    gap_m: float = measured("gap_m", 0.1)
     """Gap between the bed's front wall and the cab (m). Assumed."""
 
 
@@ -110,9 +120,9 @@ class TruckCab:
 class Truck:
     """A truck standing on the ground; its own frame has x forward (bed → cab), z up."""
 
-    position_m: tuple[float, float]
+    position_m: tuple[float, float] = measured("coordinate_m")
     """(x, y) of the bed's centre in base_link (m)."""
-    yaw_rad: float = 0.0
+    yaw_rad: float = measured("yaw_rad", 0.0)
     """Heading of the truck's forward axis from base_link's +x about z (rad)."""
     bed: TruckBed = TruckBed()
     """The bed."""
@@ -126,11 +136,11 @@ class KeepOut:
 
     name: str
     """What to call it in messages."""
-    center_m: tuple[float, float, float]
+    center_m: tuple[float, float, float] = measured("coordinate_m")
     """Centre in base_link (m)."""
-    size_m: tuple[float, float, float]
+    size_m: tuple[float, float, float] = measured("size_m")
     """Extents along its own x, y, z (m)."""
-    yaw_rad: float = 0.0
+    yaw_rad: float = measured("yaw_rad", 0.0)
     """Turn of its x axis from base_link's +x about z (rad)."""
 
 
@@ -171,9 +181,9 @@ class Scene:
     """The ground and its dig area; None: no ground check."""
     truck: Truck | None = None
     """The truck to load; None: no truck."""
-    keep_out: tuple[KeepOut, ...] = ()
+    keep_out: tuple[KeepOut, ...] = measured(default=(), most=MAX_KEEP_OUT)
     """Boxes the arm must keep out of."""
-    margin_m: float = 0.05
+    margin_m: float = measured("margin_m", 0.05)
     """Clearance the arm keeps from every obstacle (m); less is refused."""
 
     def boxes(self) -> tuple[SolidBox, ...]:
@@ -267,41 +277,46 @@ def _of_type(where: str, value: Any, cls: type, optional: bool = False) -> bool:
     return True
 
 
+def scene_field_type(cls: type, name: str) -> tuple[Any, bool]:
+    """The declared type of field ``name`` of scene class ``cls`` without ``None``, and whether None may stand
+    for it."""
+    hint = typing.get_type_hints(cls)[name]
+    if isinstance(hint, types.UnionType) and type(None) in hint.__args__:
+        (inner,) = [a for a in hint.__args__ if a is not type(None)]
+        return inner, True
+    return hint, False
+
+
 def check_scene(scene: Any) -> None:
-    """Raise :class:`RequestError` naming the first bad field of ``scene`` (``scene.truck.bed.width_m``…)."""
-    _of_type("scene", scene, Scene)
-    _scene_number("scene.margin_m", scene.margin_m, "margin_m")
-    if _of_type("scene.ground", scene.ground, Ground, optional=True):
-        ground = scene.ground
-        _scene_number("scene.ground.height_m", ground.height_m, "height_m")
-        if _of_type("scene.ground.dig_area", ground.dig_area, DigArea, optional=True):
-            dig = ground.dig_area
-            _scene_range("scene.ground.dig_area.x_m", dig.x_m)
-            _scene_range("scene.ground.dig_area.y_m", dig.y_m)
-            _scene_number("scene.ground.dig_area.depth_m", dig.depth_m, "depth_m")
-    if _of_type("scene.truck", scene.truck, Truck, optional=True):
-        truck = scene.truck
-        _scene_vector("scene.truck.position_m", truck.position_m, 2, "coordinate_m")
-        _scene_number("scene.truck.yaw_rad", truck.yaw_rad, "yaw_rad")
-        _of_type("scene.truck.bed", truck.bed, TruckBed)
-        bed = truck.bed
-        for name in ("length_m", "width_m", "side_height_m", "wall_m"):
-            _scene_number(f"scene.truck.bed.{name}", getattr(bed, name), "size_m")
-        _scene_number("scene.truck.bed.floor_height_m", bed.floor_height_m, "floor_height_m")
-        if not 2 * bed.wall_m < min(bed.length_m, bed.width_m):
-            raise RequestError(f"scene.truck.bed.wall_m: two walls of {bed.wall_m:g} m must fit in the bed's "
-                               f"length and width, got {shorten(bed.wall_m)}")
-        if _of_type("scene.truck.cab", truck.cab, TruckCab, optional=True):
-            for name in ("length_m", "width_m", "height_m"):
-                _scene_number(f"scene.truck.cab.{name}", getattr(truck.cab, name), "size_m")
-            _scene_number("scene.truck.cab.gap_m", truck.cab.gap_m, "gap_m")
-    if not isinstance(scene.keep_out, tuple) or len(scene.keep_out) > MAX_KEEP_OUT:
-        raise RequestError(f"scene.keep_out: expected at most {MAX_KEEP_OUT} boxes, got {shorten(scene.keep_out)}")
-    for k, box in enumerate(scene.keep_out):
-        where = f"scene.keep_out[{k}]"
-        _of_type(where, box, KeepOut)
-        if not (isinstance(box.name, str) and 1 <= len(box.name) <= MAX_QUOTE):
-            raise RequestError(f"{where}.name: must be a string of 1 to {MAX_QUOTE} characters, got {shorten(box.name)}")
-        _scene_vector(f"{where}.center_m", box.center_m, 3, "coordinate_m")
-        _scene_vector(f"{where}.size_m", box.size_m, 3, "size_m")
-        _scene_number(f"{where}.yaw_rad", box.yaw_rad, "yaw_rad")
+    """Raise :class:`RequestError` naming the first bad field of ``scene`` (``scene.truck.bed.width_m``…), in the
+    order its classes declare them, by what each field's declaration says (:func:`measured`)."""
+    _check(scene, Scene, "scene")
+
+
+def _check(value: Any, cls: type, where: str, optional: bool = False) -> None:
+    if not _of_type(where, value, cls, optional):
+        return
+    for f in fields(cls):
+        at, v = f"{where}.{f.name}", getattr(value, f.name)
+        kind, may_be_none = scene_field_type(cls, f.name)
+        if is_dataclass(kind):
+            _check(v, kind, at, may_be_none)  # type: ignore[arg-type]
+        elif kind is str:  # a keep-out box's name
+            if not (isinstance(v, str) and 1 <= len(v) <= MAX_QUOTE):
+                raise RequestError(f"{at}: must be a string of 1 to {MAX_QUOTE} characters, got {shorten(v)}")
+        elif typing.get_args(kind)[-1:] == (Ellipsis,):  # a list of boxes
+            most = f.metadata["most"]
+            if not isinstance(v, tuple) or len(v) > most:
+                raise RequestError(f"{at}: expected at most {most} boxes, got {shorten(v)}")
+            for k, item in enumerate(v):
+                _check(item, typing.get_args(kind)[0], f"{at}[{k}]")
+        elif typing.get_origin(kind) is tuple:
+            if f.metadata["span"]:
+                _scene_range(at, v)
+            else:
+                _scene_vector(at, v, len(typing.get_args(kind)), f.metadata["kind"])
+        else:
+            _scene_number(at, v, f.metadata["kind"])
+    if cls is TruckBed and not 2 * value.wall_m < min(value.length_m, value.width_m):
+        raise RequestError(f"{where}.wall_m: two walls of {value.wall_m:g} m must fit in the bed's "
+                           f"length and width, got {shorten(value.wall_m)}")
