@@ -22,6 +22,7 @@ from __future__ import annotations
 import ast
 import inspect
 import json
+import types
 import typing
 from dataclasses import MISSING, fields, is_dataclass
 from pathlib import Path
@@ -38,7 +39,6 @@ from workbench.task.request import (
     LIMIT_RANGES,
     LIMIT_UNITS,
     MAX_WAYPOINTS,
-    OPTIONAL_NUMBERS,
     RANGES,
     PlanRequest,
     RequestError,
@@ -83,11 +83,6 @@ def _limit(kind: str) -> dict[str, Any]:
 Waypoint = Annotated[list[float], msgspec.Meta(min_length=3, max_length=4)]
 Waypoints = Annotated[list[Waypoint], msgspec.Meta(extra_json_schema={"minItems": 2, "maxItems": MAX_WAYPOINTS})]
 Limits = dict[str, dict[str, float]]
-PayloadKg, Eta, Grid, SampleRate = (_number(k) for k in ("payload_kg", "eta", "grid", "sample_rate_hz"))
-PumpPower, ReferenceTime, ReferenceEnergy = (_number(k) for k in OPTIONAL_NUMBERS)
-GravityChoice, JerkMethodChoice, EnergyChoice, LimitSetChoice, SoilChoice = (
-    _choice(k) for k in ("gravity", "jerk_method", "energy", "limit_set", "soil"))
-
 
 def _scene_struct(cls: type, path: str, made: dict[str, tuple[type, type]]) -> type:
     """The msgspec struct of scene class ``cls`` (at ``path`` in the file), made from its declaration
@@ -137,41 +132,48 @@ def _to_worksite(value: Any) -> Any:
     return value
 
 
-class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True):
-    """A scenario file as decoded: each field of :class:`PlanRequest` (see its docstrings), absent
-    ones UNSET so the request's own defaults apply. ``grid`` is decoded as a number so that files
-    may write ``200.0``; :meth:`PlanRequest.validate` wants it integral."""
+def _to_request(self: Any) -> PlanRequest:
+    """The request (not yet validated); integral ``grid`` numbers become ints."""
+    given = {f: getattr(self, f) for f in self.__struct_fields__ if getattr(self, f) is not UNSET}
+    if given.get("scene") is not None:
+        given["scene"] = _to_worksite(given["scene"])
+    grid = given.get("grid")
+    if isinstance(grid, float) and grid.is_integer():
+        given["grid"] = int(grid)
+    return PlanRequest(**given)
 
-    waypoints: Waypoints
-    payload_kg: PayloadKg | UnsetType = UNSET
-    eta: Eta | UnsetType = UNSET
-    grid: Grid | UnsetType = UNSET
-    gravity: GravityChoice | UnsetType = UNSET
-    jerk: bool | UnsetType = UNSET
-    ignore_torque: bool | UnsetType = UNSET
-    limits: Limits | UnsetType = UNSET
-    limit_set: LimitSetChoice | UnsetType = UNSET
-    jerk_method: JerkMethodChoice | UnsetType = UNSET
-    sample_rate_hz: SampleRate | UnsetType = UNSET
-    energy: EnergyChoice | UnsetType = UNSET
-    hydraulics: bool | UnsetType = UNSET
-    pump_power_kw: PumpPower | None | UnsetType = UNSET
-    reference_time_s: ReferenceTime | None | UnsetType = UNSET
-    reference_energy: ReferenceEnergy | None | UnsetType = UNSET
-    soil: SoilChoice | UnsetType = UNSET
-    scene: Scene | None | UnsetType = UNSET
-    dump_waypoint: int | None | UnsetType = UNSET
-    dig_waypoint: int | None | UnsetType = UNSET
 
-    def to_request(self) -> PlanRequest:
-        """The request (not yet validated); integral ``grid`` numbers become ints."""
-        given = {f: getattr(self, f) for f in self.__struct_fields__ if getattr(self, f) is not UNSET}
-        if given.get("scene") is not None:
-            given["scene"] = _to_worksite(given["scene"])
-        grid = given.get("grid")
-        if isinstance(grid, float) and grid.is_integer():
-            given["grid"] = int(grid)
-        return PlanRequest(**given)
+def _request_wire(name: str, hint: Any) -> Any:
+    """The JSON type of :class:`PlanRequest`'s field ``name``, declared there as ``hint``: its range
+    (:data:`~workbench.task.request.RANGES`) or choices (:data:`~workbench.task.request.CHOICES`) shown."""
+    special = {"waypoints": Waypoints, "limits": Limits, "scene": Scene | None}
+    if name in special:
+        return special[name]
+    if name in CHOICES:
+        return _choice(name)
+    if name not in RANGES:
+        return hint  # a flag, or a waypoint's index
+    optional = isinstance(hint, types.UnionType) and type(None) in hint.__args__
+    return _number(name) | None if optional else _number(name)
+
+
+def _file_fields() -> list[tuple[Any, ...]]:
+    """(name, JSON type[, UNSET]) of each of :class:`PlanRequest`'s fields, in its order; those with a default
+    may be left out of a file."""
+    hints = typing.get_type_hints(PlanRequest)
+    out: list[tuple[Any, ...]] = []
+    for f in fields(PlanRequest):
+        wire = _request_wire(f.name, hints[f.name])
+        required = f.default is MISSING and f.default_factory is MISSING
+        out.append((f.name, wire) if required else (f.name, wire | UnsetType, UNSET))
+    return out
+
+
+ScenarioFile = msgspec.defstruct(
+    "ScenarioFile", _file_fields(), forbid_unknown_fields=True, module=__name__,
+    namespace={"to_request": _to_request, "__doc__": """A scenario file as decoded, made from :class:`PlanRequest`'s
+    fields (see their docstrings): absent ones UNSET so the request's own defaults apply. ``grid`` is decoded as a
+    number so that files may write ``200.0``; :meth:`PlanRequest.validate` wants it integral."""})
 
 
 class _TrajectoryHead(msgspec.Struct):
