@@ -61,6 +61,19 @@ def recording(app, tmp_path_factory):
     return path
 
 
+def upload(page, workbench, recording: Path) -> None:
+    """Open the Score tab and load ``recording`` through the page's file chooser, as a trainer does; wait until
+    it is scored."""
+    wait_for(lambda: page.get_by_role("tab", name="Score").count() > 0, what="the Score tab")
+    close_notices(page)
+    page.get_by_role("tab", name="Score").click()
+    with page.expect_file_chooser(timeout=WAIT_S * 1000) as chooser:
+        page.get_by_role("button", name="Load recording").click()
+    chooser.value.set_files(str(recording))
+    assert workbench.scoring.wait_scored(1, WAIT_S), "the upload was never scored"
+    assert workbench.scoring.error is None, workbench.scoring.error
+
+
 def view_duration(workbench) -> float:
     return workbench.scoring.view.duration
 
@@ -75,14 +88,7 @@ def test_a_recording_uploaded_shows_its_phase_table_and_the_ghost(app, recording
     server, workbench = app
     with workbench_page(server.get_port()) as page:
         client = client_of(server)
-        wait_for(lambda: page.get_by_role("tab", name="Score").count() > 0, what="the Score tab")
-        close_notices(page)
-        page.get_by_role("tab", name="Score").click()
-        with page.expect_file_chooser(timeout=WAIT_S * 1000) as chooser:
-            page.get_by_role("button", name="Load recording").click()
-        chooser.value.set_files(str(recording))
-        assert workbench.scoring.wait_scored(1, WAIT_S), "the upload was never scored"
-        assert workbench.scoring.error is None, workbench.scoring.error
+        upload(page, workbench, recording)
         doc = workbench.scoring.view.document
         # The phase table as the page shows it.
         table = page.locator("table").filter(has_text="Optimum (s)")
@@ -157,14 +163,7 @@ def test_a_run_with_its_dig_shows_the_dig_phase_and_its_fill():
     recording = Path(__file__).resolve().parents[2] / "examples" / "recordings" / "truck-loading-slow-dig.csv"
     request = load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0)
     with served(request) as (server, workbench), workbench_page(server.get_port()) as page:
-        wait_for(lambda: page.get_by_role("tab", name="Score").count() > 0, what="the Score tab")
-        close_notices(page)
-        page.get_by_role("tab", name="Score").click()
-        with page.expect_file_chooser(timeout=WAIT_S * 1000) as chooser:
-            page.get_by_role("button", name="Load recording").click()
-        chooser.value.set_files(str(recording))
-        assert workbench.scoring.wait_scored(1, WAIT_S), "the upload was never scored"
-        assert workbench.scoring.error is None, workbench.scoring.error
+        upload(page, workbench, recording)
         doc = workbench.scoring.view.document
         table = page.locator("table").filter(has_text="Optimum (s)")
         wait_for(lambda: table.count() == 1 and table.locator("tbody tr").count() == 4, what="the phase table")
