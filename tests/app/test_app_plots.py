@@ -87,3 +87,26 @@ def test_every_plot_s_x_range_is_its_plan_s_clock_and_is_sent_only_when_a_plan_c
     assert wb.wait_published(count + 1, TIMEOUT) and wb.wait_idle(TIMEOUT)
     assert wb.view.duration > before + 0.5
     assert ends() == pytest.approx(last_times()) and ends()[0] == pytest.approx(wb.view.t[-1], abs=0.05)
+
+
+def test_a_joint_held_to_no_limit_draws_no_limit_line_and_does_not_flatten_the_plot(robot):
+    """Under the machine's limit set the arm has no velocity or acceleration limit (the value standing for none is
+    100 rad/s, 10⁴ rad/s²): its limit lines are 0 and hidden, so the y axis spans the motion; the swing's own
+    velocity limit is still drawn."""
+    from workbench.app.plots import limited, series_config
+
+    outcome = plan(load_scenario("truck-loading").updated(grid=100, limit_set="machine", eta=1.0), robot)
+    assert outcome.ok, outcome.message
+    view = plan_view(outcome, robot)
+    held = limited(view, "velocity")
+    assert held == (True, False, False, False)  # the swing motor's speed; the cylinders' is the pump's to set
+    data = plot_arrays("velocity", view, None, cursor_t=2.0)
+    bounds = data[9:17]
+    assert bounds[0][0] == pytest.approx(view.limits["velocity"][0]) and bounds[1][0] == -bounds[0][0]
+    assert all(np.all(b == 0.0) for b in bounds[2:])
+    shown = [s["show"] for s in series_config(limits=held)[9:17]]
+    assert shown == [True, True] + [False] * 6
+    # The cursor spans the motion and the limits drawn, not 100 rad/s.
+    peak = max(np.abs(view.series["velocity"]).max(), view.limits["velocity"][0])
+    assert np.nanmax(data[-1]) == pytest.approx(1.2 * peak, rel=1e-6)
+    assert not any(limited(view, "acceleration")[1:])  # nor the arm's accelerations

@@ -4,7 +4,7 @@ and a fifth of the hydraulics (swing motor and cylinder pressures, pump flow and
 :func:`plot_arrays` is pure numpy; :class:`Plots` owns the viser handles. Each plot's
 data columns are, in order: time, the four joints of the current plan (the swing, then
 the arm's boom, arm and bucket), the four of the reference plan (NaN without one),
-``+limit, −limit`` per joint, and the time
+``+limit, −limit`` per joint (0, and hidden, for a joint held to no limit of that kind), and the time
 cursor (NaN except two neighbouring samples that span the plot: a vertical line).
 The current and reference plans share one clock (both start at rest at t = 0);
 the shorter one rests at its end pose past its end. Auto-ranged series hold no NaN
@@ -22,6 +22,7 @@ import viser
 import viser.uplot
 
 from workbench.app.view import PLOT_KINDS, PlanView
+from workbench.task.request import LIMIT_RANGES
 
 JOINT_LABELS = ("swing", "boom", "arm", "bucket")
 JOINT_COLORS = ("#c2255c", "#e8590c", "#1c7ed6", "#2f9e44")
@@ -123,22 +124,34 @@ def plot_arrays(
     m = len(cur_d)
     x = _sample_times(m, stride, rate)
     limit = current.limits[kind]
+    held = np.array(limited(current, kind))
     bounds = []
     for j in range(len(limit)):
-        bounds += [np.full(m, limit[j]), np.full(m, -limit[j])]
+        level = limit[j] if held[j] else 0.0  # hidden (series_config), so out of the y range
+        bounds += [np.full(m, level), np.full(m, -level)]
     cursor = np.full(m, np.nan)
     if cursor_t is not None and m >= 2:
         i = int(np.clip(np.searchsorted(x, cursor_t), 0, m - 2))
         finite = np.abs(cur_d[np.isfinite(cur_d)])
-        span = 1.2 * max(float(limit.max()), float(finite.max()) if finite.size else 0.0, 1e-9)
+        drawn = float(limit[held].max()) if held.any() else 0.0
+        span = 1.2 * max(drawn, float(finite.max()) if finite.size else 0.0, 1e-9)
         cursor[i], cursor[i + 1] = -span, span
     return (x, *cur_d.T, *ref_d.T, *bounds, cursor)
 
 
+def limited(view: PlanView, kind: str) -> tuple[bool, ...]:
+    """Per joint, whether the plan holds it to a ``kind`` limit: under the machine set (or an override of "no
+    limit") it has none, and a line at the value standing for none (100 rad/s, 10⁴ rad/s²) would flatten the
+    plot."""
+    return tuple(bool(v < LIMIT_RANGES[kind][1]) for v in view.limits[kind])
+
+
 def series_config(
-    joint_labels: tuple[str, ...] = JOINT_LABELS, reference: bool = False
+    joint_labels: tuple[str, ...] = JOINT_LABELS, reference: bool = False, limits: tuple[bool, ...] | None = None
 ) -> tuple[viser.uplot.Series, ...]:
-    """uPlot series options matching :func:`plot_arrays`'s columns."""
+    """uPlot series options matching :func:`plot_arrays`'s columns; ``limits``: per joint, whether its ± limit
+    lines are shown (all by default). A hidden series is left out of the y axis's range."""
+    shown = limits if limits is not None else (True,) * len(joint_labels)
     series: list[viser.uplot.Series] = [viser.uplot.Series(label="t (s)")]
     for name, color in zip(joint_labels, JOINT_COLORS):
         series.append(viser.uplot.Series(label=name, stroke=color, width=2))
@@ -148,10 +161,11 @@ def series_config(
                 label=f"{name} (reference)", stroke=color, width=1.5, dash=(6, 4), alpha=0.45, show=reference
             )
         )
-    for name, color in zip(joint_labels, JOINT_COLORS):
+    for name, color, show in zip(joint_labels, JOINT_COLORS, shown):
         for sign in "+−":
             series.append(
-                viser.uplot.Series(label=f"{sign}{name} limit", stroke=color, width=1, dash=(2, 5), alpha=0.8)
+                viser.uplot.Series(label=f"{sign}{name} limit", stroke=color, width=1, dash=(2, 5), alpha=0.8,
+                                   show=show)
             )
     series.append(viser.uplot.Series(label="time", stroke=CURSOR_COLOR, width=1.5, auto=False))
     return tuple(series)
@@ -252,6 +266,7 @@ class Plots:
         self.updates = 0
         self._labels = joint_labels
         self._with_reference = False
+        self._limited: dict[str, tuple[bool, ...]] = {kind: (True,) * len(joint_labels) for kind in PLOT_KINDS}
         empty = (np.array([0.0, 1.0]), *([np.zeros(2)] * (len(series_config(joint_labels)) - 1)))
         self.handles: dict[str, viser.GuiUplotHandle] = {}
         for kind in PLOT_KINDS:
@@ -307,8 +322,10 @@ class Plots:
         if with_reference != self._with_reference:
             self.legend.content = legend_html(self._labels, with_reference)
         for kind, handle in self.handles.items():
-            if with_reference != self._with_reference:
-                handle.series = series_config(self._labels, with_reference)
+            held = limited(current, kind)
+            if with_reference != self._with_reference or held != self._limited[kind]:
+                handle.series = series_config(self._labels, with_reference, held)
+                self._limited[kind] = held
             _show_data(handle, plot_arrays(kind, current, self._reference, self._cursor))
         if self.hydraulic is not None:
             _show_data(self.hydraulic, hydraulic_arrays(current, self._cursor))
