@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from workbench.planner.outcome import PlanOutcome
-from workbench.task.request import PlanRequest
+from workbench.task.request import PlanRequest, without_limit
 
 PEAK_KINDS = ("velocity", "acceleration", "jerk")
 
@@ -32,6 +32,8 @@ class PlanSummary:
         time_s, energy: duration (s) and energy (s).
         ratios: {kind: (n,)} peak / limit per joint for velocity, acceleration, jerk.
         verified: its verification passed (the jerk-free plan is checked without the jerk limit).
+        unlimited: {kind: (n,)} per joint, whether the plan holds it to no limit of the kind (the machine set's
+            arm velocity and acceleration): its share of the value standing for none means nothing.
     """
 
     jerk: bool
@@ -41,6 +43,7 @@ class PlanSummary:
     energy: float = math.nan
     ratios: dict[str, tuple[float, ...]] = field(default_factory=dict)
     verified: bool = False
+    unlimited: dict[str, tuple[bool, ...]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -58,6 +61,8 @@ class PlanSummary:
             float(outcome.energy),
             ratios,
             bool(ver is not None and ver.passed and outcome.ok),
+            {} if outcome.limits is None else
+            {k: tuple(bool(v) for v in without_limit(outcome.limits, k)) for k in PEAK_KINDS},
         )
 
 
@@ -117,6 +122,9 @@ def jerk_markdown(comparison: JerkComparison | None, joint_labels: tuple[str, ..
     names = {"velocity": "velocity", "acceleration": "accel.", "jerk": "jerk"}
     for kind in PEAK_KINDS:
         for j, joint in enumerate(joint_labels):
+            if lim.unlimited.get(kind, ())[j : j + 1] == (True,):
+                lines.append(f"| {joint} {names[kind]} | no limit | no limit | |")
+                continue
             a = lim.ratios[kind][j] if kind in lim.ratios else math.nan
             b = free.ratios[kind][j] if kind in free.ratios else math.nan
             lines.append(f"| {joint} {names[kind]} | {_pct(a)} | {_pct(b)} | {_change(a, b)} |")
