@@ -168,7 +168,7 @@ class Score:
     def fill_kg(self) -> float | None:
         """The soil the run's dig put in the bucket (kg), or None without a dig."""
         dig = self.carried.dig
-        if dig is None or not isinstance(self.carried.cut, SoilCut):
+        if dig is None or self.carried.cut is None:
             return None
         return float(self.carried.cut.fill_kg(self.robot, self.motion.q[dig])[-1])
 
@@ -338,7 +338,7 @@ def _carried_from(carried: Carried, robot: RobotModel, motion: RunMotion, k: int
     """The payload (kg) a piece of the run from sample ``k`` starts with: in the dig, the scenario's and the fill
     so far; elsewhere the phase's (its next sample's: a phase's first sample ends the one before)."""
     dig = carried.dig
-    if dig is not None and isinstance(carried.cut, SoilCut) and dig.start <= k < dig.stop:
+    if dig is not None and carried.cut is not None and dig.start <= k < dig.stop:
         fill = carried.cut.fill_kg(robot, motion.q[dig.start : k + 1])[-1]
         return float(carried.payload_kg[k] + fill)
     return float(carried.payload_kg[min(k + 1, len(carried.payload_kg) - 1)])

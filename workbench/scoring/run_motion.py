@@ -26,9 +26,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import savgol_filter
 
-from workbench.model.dynamics import ExternalLoad, Gravity, RobotDynamics, dynamics_of
+from workbench.model.dynamics import Gravity, RobotDynamics, dynamics_of
 from workbench.model.hydraulic_state import HydraulicState, PumpCircuit, hydraulic_state
 from workbench.model.robot import JointLimits, RobotModel
+from workbench.model.soil import SoilCut
 
 POLYORDER = 3
 WINDOWS_S = (0.4, 0.2, 0.4, 0.5)
@@ -51,7 +52,7 @@ class Carried:
 
     payload_kg: npt.NDArray[np.float64]
     dig: slice | None = None
-    cut: ExternalLoad | None = None
+    cut: SoilCut | None = None
 
     def parts(self, robot: RobotModel) -> list[tuple[npt.NDArray[np.intp], RobotDynamics]]:
         """The samples (indices) and the inverse dynamics that hold for them: the dig's as one motion, the
