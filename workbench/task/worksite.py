@@ -1,8 +1,10 @@
 """The work site around the machine: the ground with its dig area, a truck, keep-out boxes.
 
 Plain frozen data (hashable, so a :class:`~workbench.task.request.PlanRequest` holding one stays
-hashable); :func:`check_scene`, part of the request's one input contract
-(:meth:`PlanRequest.validate <workbench.task.request.PlanRequest.validate>`), checks its types and ranges (:data:`SCENE_RANGES`, :data:`MAX_KEEP_OUT`; positions within
+hashable). Each field is declared once (:func:`measured`: its kind of number, span or list bound), and
+both the file's schema (:mod:`workbench.task.scenario`) and :func:`check_scene`, part of the request's
+one input contract (:meth:`PlanRequest.validate <workbench.task.request.PlanRequest.validate>`), read
+that declaration: types and ranges (:data:`SCENE_RANGES`, :data:`MAX_KEEP_OUT`; positions within
 :data:`~workbench.task.work_bounds.COORDINATE_RANGE_M`, the waypoints' range), each refusal a
 :class:`~workbench.task.request.RequestError` naming the field; :mod:`workbench.task.clearance_geometry`
 turns it into trimesh boxes, and :mod:`workbench.app.scene` draws the same boxes. Everything is
