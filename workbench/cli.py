@@ -230,7 +230,7 @@ def _snapshot_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--time", type=_number, help="playback time to pause at, s (default: 40 %% of the duration)")
     p.add_argument("--out", type=_path, default=Path("snapshot.png"), help="output PNG (default ./snapshot.png)")
     p.add_argument("--size", default="1600x900", help="browser viewport WIDTHxHEIGHT in pixels (default 1600x900)")
-    p.add_argument("--tab", default="Plan", help="right-hand tab to show: Plan (default), Trade-off or Jerk")
+    p.add_argument("--tab", default="Plan", help="right-hand tab to show: Plan (default), Hydraulics, Trade-off, Jerk or Score")
 
 
 def run_snapshot(args: argparse.Namespace) -> int:

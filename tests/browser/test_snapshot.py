@@ -52,6 +52,10 @@ CASES = {
     "lift_plan": (load_scenario("lift"), None, "Plan"),
     # Table 3's torques on τ − g at t = 6 s, the Trade-off tab: the T–E front over η₁ (not flat here).
     "lift_compensated_tradeoff": (load_scenario("lift").updated(gravity="compensated"), 6.0, "Trade-off"),
+    # The closed cycle with its dig under the machine's limits, 1.5 s in (cutting): the work site, the four legs'
+    # colours, and plots that span the motion (the arm has no velocity or acceleration limit to draw).
+    "truck_loading_machine_plan": (load_scenario("truck-loading").updated(limit_set="machine", eta=1.0, grid=300),
+                                   1.5, "Plan"),
 }
 
 def image_difference(a, b, threshold: int = 40) -> float:
@@ -161,7 +165,7 @@ def test_colour_count_counts_the_distinct_colours_in_steps_of_8():
         (["--time", "-1"], "--time"),
         (["--eta", "2"], "eta"),
         (["--out", "/nonexistent-dir/x.png"], "no such directory"),
-        (["--tab", "Settings"], "--tab"),
+        (["--tab", "Settings"], "--tab: expected one of ('Plan', 'Hydraulics', 'Trade-off', 'Jerk', 'Score')"),
     ],
 )
 def test_snapshot_command_bad_input_exits_2(tmp_path, capsys, args, words):

@@ -100,7 +100,7 @@ LAUNCH_ARGS = (
     "--hide-scrollbars",
     "--font-render-hinting=none",
 )
-TABS = ("Plan", "Trade-off", "Jerk")
+TABS = ("Plan", "Hydraulics", "Trade-off", "Jerk", "Score")
 NOTICE_WAIT_S = 5.0
 """How long after the readout shows to wait for the "Software WebGL rendering detected" notice."""
 SIZE = re.compile(r"^\s*(\d{1,6})\s*[xX×]\s*(\d{1,6})\s*$")
@@ -200,7 +200,7 @@ def snapshot(
         time_s: playback time to pause at (s), clipped to the plan; None: 40 % of the duration.
         size: browser viewport (width, height) in pixels; the PNG has this size.
         backend: planner back end (None: the planner's default).
-        tab: the right panel's tab to show (``Plan``, ``Trade-off`` or ``Jerk``).
+        tab: the right panel's tab to show (one of :data:`TABS`).
         timeout: seconds allowed for each wait (plan, analyses, page).
         chromium: the browser executable (default: ``chromium`` on PATH).
 
