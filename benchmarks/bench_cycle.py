@@ -1,9 +1,10 @@
-"""Plan time of the full ``truck-loading-no-dig`` cycle (four joints, three legs), banded beside Clarabel.
+"""Plan time of a whole loading cycle (four joints; ``truck-loading-no-dig``'s three legs by default,
+``--scenario truck-loading`` for the closed cycle with its dig), banded beside Clarabel.
 
-Usage: python benchmarks/bench_cycle.py [--runs 5] [--grid 1000] [--eta 0.5] [--backends banded,clarabel]
-                                        [--profile 0]
+Usage: python benchmarks/bench_cycle.py [--scenario NAME] [--runs 5] [--grid 1000] [--eta 0.5]
+                                        [--backends banded,clarabel] [--profile 0]
 
-The cycle (loaded leg, dump, return leg; :mod:`workbench.planner.cycle`) is planned jerk-limited with
+The cycle (its legs: :mod:`workbench.planner.cycle`) is planned jerk-limited with
 the hydraulic rows and verified, by each back end in the same run; the banded back end's legs both
 one by one and at once (in threads, as :func:`workbench.planner.cycle.leg_threads` plans them at
 this grid; the banded/Clarabel ratios are of each back end's default). Three cases per back end:
@@ -128,15 +129,22 @@ def timed_plan(request, robot, backend: str, at_once: bool, cold: bool,
     return wall, out, dict(timers.seconds)
 
 
+def dragged_waypoint(request) -> int:
+    """The waypoint (0-based) a drag moves: one inside the loaded leg, two after its first if the leg has it."""
+    first = cycle.leg_firsts(request)[cycle.leg_names(request).index("loaded leg")]
+    return min(first + 2, request.dump_waypoint - 1)
+
+
 def drag_times(request, robot, steps: int) -> tuple[list[float], bool]:
-    """Seconds per plan of a drag of waypoint 3 (index 2) along x, 5 mm a step, and whether all verified."""
+    """Seconds per plan of a drag of :func:`dragged_waypoint` along x, 5 mm a step, and whether all verified."""
     caches.CACHES.clear()  # no step's path met before (another grid's drag moved the same waypoint)
     planner = pipeline.WarmPlanner(robot)
     planner(request)  # the plan on screen when the drag starts
     times, ok = [], True
+    i = dragged_waypoint(request)
     for k in range(1, steps + 1):
         wps = list(request.waypoints)
-        wps[2] = (wps[2][0] + 0.005 * k,) + tuple(wps[2][1:])
+        wps[i] = (wps[i][0] + 0.005 * k,) + tuple(wps[i][1:])
         start = time.perf_counter()
         out = planner(request.updated(waypoints=tuple(wps)))
         times.append(time.perf_counter() - start)
@@ -151,6 +159,7 @@ def median(values) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", default="truck-loading-no-dig", help="a built-in loading cycle")
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--grid", type=int, default=1000)
     parser.add_argument("--eta", type=float, default=0.5)
@@ -160,14 +169,15 @@ def main() -> None:
     args = parser.parse_args()
     warnings.simplefilter("ignore")  # cvxpy's "solution may be inaccurate": the status column says it
     robot = load_robot()
-    request = load_scenario("truck-loading-no-dig").updated(grid=args.grid, eta=args.eta)
+    request = load_scenario(args.scenario).updated(grid=args.grid, eta=args.eta)
+    names = [name.removesuffix(" leg") for name in cycle.leg_names(request)]
     backends = args.backends.split(",")
     pipeline.plan(request, robot, backend=backends[0])  # warm-up: imports, geometry and kernel caches
-    print(f"truck-loading-no-dig cycle: 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
+    print(f"{args.scenario} cycle ({', '.join(names)}): 4 joints, grid {args.grid}, jerk-limited, η₁ {args.eta:g}, "
           f"{request.payload_kg:g} kg; medians of {args.runs} runs (target: banded ≤ {TARGET_S} s)")
     threads = cycle.leg_threads(request)
     print(f"legs planned at once at grid {args.grid}: {threads} (cycle.leg_threads)")
-    print(f"{'backend':>8} {'legs':>7} {'case':>4} {'loaded s':>8} {'dump s':>7} {'return s':>8} {'cycle s':>8} "
+    print(f"{'backend':>8} {'legs':>7} {'case':>4} " + " ".join(f"{name + ' s':>8}" for name in names) + f" {'cycle s':>8} "
           f"{'status':>16} {'verified':>8} {'T cycle s':>9} {'t/h':>6} {'solves':>6}")
     medians: dict[tuple[str, str], float] = {}
     succeeded: dict[str, bool] = {}
@@ -186,7 +196,7 @@ def main() -> None:
         for case, done in runs.items():
             out = done[-1][1]
             legs = [median([o.legs[k].solver.plan_time_s if len(o.legs) > k and o.legs[k].solver else float("nan")
-                            for _, o, _ in done]) for k in range(3)]
+                            for _, o, _ in done]) for k in range(len(names))]
             wall = median([w for w, _, _ in done])
             if at_once or threads == 1 or backend != "banded":  # each back end's default
                 medians[backend, case] = wall
@@ -197,7 +207,7 @@ def main() -> None:
             succeeded[backend] = succeeded.get(backend, True) and ok
             tph = out.cycle.tonnes_per_hour if out.cycle else float("nan")
             solves = out.solver.solves if out.solver else 0
-            print(f"{backend:>8} {legs_label:>7} {case:>4} {legs[0]:8.3f} {legs[1]:7.3f} {legs[2]:8.3f} {wall:8.3f} "
+            print(f"{backend:>8} {legs_label:>7} {case:>4} " + " ".join(f"{t:8.3f}" for t in legs) + f" {wall:8.3f} "
                   f"{out.status.value:>16} {ok!s:>8} {out.time_s:9.3f} {tph:6.2f} {solves:6d}")
             if not out.ok:
                 print(f"{'':>14}{out.message[:150]}")
@@ -217,8 +227,8 @@ def main() -> None:
         cells = [st[s] for s in STAGES] + [other, outside]
         print(f"{backend:>8} {case:>4} " + " ".join(f"{v:8.3f} ({100 * v / st['total']:5.1f} %)" for v in cells))
     if args.drag_steps and "banded" in backends:
-        print(f"\na drag of waypoint 3 (the swing's midway point) by 5 mm a step, each plan from the previous "
-              f"(WarmPlanner, as the workbench's previews; only the loaded leg's path changes): median of "
+        print(f"\na drag of waypoint {dragged_waypoint(request) + 1} (in the loaded leg) by 5 mm a step, each plan from "
+              f"the previous (WarmPlanner, as the workbench's previews; only the loaded leg's path changes): median of "
               f"{args.drag_steps} steps, banded")
         for grid in sorted({COARSE_GRID, args.grid}):
             times, ok = drag_times(request.updated(grid=grid), robot, args.drag_steps)

@@ -60,6 +60,25 @@ def test_bench_cycle_prints_a_verified_cycle_cold_warm_and_from_the_last_and_whe
     assert [row[1] for row in drags] == ["60:", "200:"] and all(row[-1] == "True" for row in drags)  # both verified
 
 
+def test_bench_cycle_plans_the_closed_cycle_with_its_dig_leg_by_leg():
+    out = run("bench_cycle.py", "--scenario", "truck-loading", "--grid", "60", "--runs", "1", "--backends", "banded",
+              "--drag-steps", "1")
+    assert "truck-loading cycle (dig, loaded, dump, return)" in out
+    rows = [line.split() for line in out.splitlines() if line.strip().startswith("banded")][:3]
+    assert [row[2] for row in rows] == ["cold", "warm", "last"]
+    # A column per leg, then the cycle's: the wall time, status, verified, cycle time, t/h, solves.
+    assert all(len(row) == 3 + 4 + 6 and row[-5] == "ok" and row[-4] == "True" for row in rows)
+    # Tonnes per hour are the dig's fill (the heaped bucket of loam) over the cycle time.
+    from _core import robot
+
+    from workbench.task.scenario import load_scenario
+
+    cut = load_scenario("truck-loading").soil_cut
+    fill_t = cut.capacity_m3 * cut.density_kg_m3(robot()) / 1000
+    assert all(float(row[-2]) == pytest.approx(fill_t * 3600 / float(row[-3]), abs=0.006) for row in rows)
+    assert "a drag of waypoint 6 (in the loaded leg)" in out
+
+
 def test_bench_jerk_methods_prints_both_methods_per_task_and_the_lift_stage_table():
     out = run("bench_jerk_methods.py", "--grids", "60", "--runs", "1", "--seeds", "1")
     rows = [line.split() for line in out.splitlines() if line.split()[:1] in (["lift"], ["lift-to-truck"],
