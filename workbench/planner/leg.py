@@ -14,9 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from workbench.model.hydraulic_state import hydraulic_state
-from workbench.model.kinematics import bucket_point
 from workbench.model.robot import JointLimits, RobotDescriptionError, RobotModel, machine_of
-from workbench.model.soil import SoilCut
 from workbench.planner import BACKENDS, DEFAULT_BACKEND, REFERENCE_BACKEND, caches, scp
 from workbench.planner.hydraulic_limits import pressure_rows
 from workbench.planner.limits import JerkRows, curvature_jump_scale, torque_rows
@@ -88,14 +86,9 @@ def static_load_check(on_grid: PathOnGrid, request: PlanRequest, limits: JointLi
         if ratio[n, j] > 1.0:
             s_mid = (on_grid.s[n] + on_grid.s[n + 1]) / 2
             return (f"soil {request.soil!r} cannot be cut along this path: at s={s_mid:.3f} the teeth are "
-                    f"{_depth_at(robot, cut, on_grid.q_mid[n]):.2f} m deep and {robot.joint_names[j]}'s cylinder "
+                    f"{float(cut.depth_m(robot, on_grid.q_mid[n])[0]):.2f} m deep and {robot.joint_names[j]}'s cylinder "
                     f"would need {ratio[n, j]:.2f} × its relief pressure to hold the bucket against it")
     return None
-
-
-def _depth_at(robot: RobotModel, cut: SoilCut, q: np.ndarray) -> float:
-    """Depth (m) of the teeth in the soil at joint angles q (n,)."""
-    return float(cut.region.depth(bucket_point(robot, q[None], robot.tip))[0])
 
 
 def backend_solve(name: str) -> Backend:
