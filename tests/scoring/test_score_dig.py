@@ -121,12 +121,12 @@ def test_a_shallower_cut_fills_less_and_carries_less(planned):
     rec = checked(t, {n: q[:, j] for j, n in enumerate(MACHINE_JOINT_NAMES)}, None, "csv", machine_of(arm))
     full = score_run(rec, base, arm, with_scenario=False)
     shallow = score_run(rec, lower.validate(), arm, with_scenario=False)
-    assert 0.0 < shallow.fill_kg < full.fill_kg
+    assert 0.0 < shallow.carried.fill_kg < full.carried.fill_kg
     cut = lower.soil_cut
     dig = shallow.phases[0].phase
-    assert shallow.fill_kg == pytest.approx(cut.fill_kg(shallow.robot, shallow.motion.q[dig.start : dig.end + 1])[-1])
-    assert shallow.loaded_kg == pytest.approx(shallow.fill_kg)
-    assert shallow.phases[1].payload_kg == pytest.approx(shallow.fill_kg)
+    assert shallow.carried.fill_kg == pytest.approx(cut.fill_kg(shallow.robot, shallow.motion.q[dig.start : dig.end + 1])[-1])
+    assert shallow.loaded_kg == pytest.approx(shallow.carried.fill_kg)
+    assert shallow.phases[1].payload_kg == pytest.approx(shallow.carried.fill_kg)
 
 
 def test_a_run_that_digs_after_its_first_motion_is_refused_naming_when(planned):

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from workbench.model.dynamics import dynamics_of
 from workbench.model.hydraulic_state import hydraulic_state
 from workbench.model.kinematics import PlanarArm, machine_tip_pose, tip_pose
 from workbench.model.robot import RobotModel, has_swing, machine_of, planar_arm_of
@@ -66,8 +65,6 @@ PENALTY = 5.0
 MIN_PHASE_LENGTH_M = 0.01
 """A phase (or a piece of one) whose path is shorter than this (m, the length measure of
 :mod:`workbench.scoring.followed_path`) did not move: its optimum takes no time."""
-EMPTY_PHASES = ("return",)
-"""Phases the bucket travels empty (the load was tipped out in the dump)."""
 SCORE_FORMULA = f"clip(100 * optimal_time_s / operator_time_s - {PENALTY:g} * distinct_limits_broken, 0, 100)"
 
 
@@ -165,14 +162,6 @@ class Score:
         return self.operator_time_s - self.optimal_time_s
 
     @property
-    def fill_kg(self) -> float | None:
-        """The soil the run's dig put in the bucket (kg), or None without a dig."""
-        dig = self.carried.dig
-        if dig is None or self.carried.cut is None:
-            return None
-        return float(self.carried.cut.fill_kg(self.robot, self.motion.q[dig])[-1])
-
-    @property
     def loaded_kg(self) -> float:
         """What the bucket carried to the dump (kg): the loaded phase's payload, else the scenario's."""
         return next((p.payload_kg for p in self.phases if p.phase.name == "loaded"), self.request.payload_kg)
@@ -218,7 +207,7 @@ class Score:
             "time_lost_fraction": self.time_lost_s / self.optimal_time_s if self.optimal_time_s > 0 else None,
             "score": self.score,
             "score_formula": SCORE_FORMULA,
-            "fill_kg": self.fill_kg,
+            "fill_kg": self.carried.fill_kg,
             "phases": [{
                 "name": p.phase.name,
                 "start_s": p.start_s,
@@ -317,33 +306,6 @@ def phases_of(run: UniformRun, motion: RunMotion, robot: RobotModel, cut: SoilCu
                          PlanStatus.INVALID_INPUT.exit_code) from None
 
 
-def _carried(robot: RobotModel, request: PlanRequest, motion: RunMotion, phases: list[Phase],
-             cut: SoilCut | None) -> Carried:
-    """What the bucket carries at each sample of the run: the scenario's payload, in the dig (a phase
-    ``dig``, with a soil) the soil it cuts, after it that payload and the run's fill, and nothing on the way
-    back (:data:`EMPTY_PHASES`, from the sample after the phase's first: that one ends the phase before)."""
-    payload = np.full(len(motion.t), request.payload_kg)
-    dig = next((p for p in phases if p.name == DIG_PHASE), None)
-    rows = None
-    if dig is not None and cut is not None:
-        rows = slice(dig.start, dig.end + 1)
-        payload[dig.end + 1 :] += cut.fill_kg(robot, motion.q[rows])[-1]
-    for p in phases:
-        if p.name in EMPTY_PHASES:
-            payload[p.start + (p.start > 0) : p.end + 1] = 0.0
-    return Carried(payload, rows, cut)
-
-
-def _carried_from(carried: Carried, robot: RobotModel, motion: RunMotion, k: int) -> float:
-    """The payload (kg) a piece of the run from sample ``k`` starts with: in the dig, the scenario's and the fill
-    so far; elsewhere the phase's (its next sample's: a phase's first sample ends the one before)."""
-    dig = carried.dig
-    if dig is not None and carried.cut is not None and dig.start <= k < dig.stop:
-        fill = carried.cut.fill_kg(robot, motion.q[dig.start : k + 1])[-1]
-        return float(carried.payload_kg[k] + fill)
-    return float(carried.payload_kg[min(k + 1, len(carried.payload_kg) - 1)])
-
-
 def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backend: str = "banded",
               with_scenario: bool = True) -> Score:
     """Score ``recording`` against the optimum on its own path under ``request`` (see the module docstring).
@@ -366,7 +328,7 @@ def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backe
     cut = request.soil_cut
     draft = run_motion(robot, run.t, run.q, run.rate_hz, Carried(np.full(len(run.t), request.payload_kg)))
     phases = phases_of(run, draft, robot, cut)
-    carried = _carried(robot, request, draft, phases, cut)
+    carried = Carried.of(robot, request.payload_kg, draft.q, phases, cut)
     motion = draft if carried.dig is None and (carried.payload_kg == request.payload_kg).all() else \
         run_motion(robot, run.t, run.q, run.rate_hz, carried)
     inside = np.clip(motion.q, robot.limits.lower + EDGE_MARGIN_RAD, robot.limits.upper - EDGE_MARGIN_RAD)
@@ -394,7 +356,7 @@ def score_run(recording: Recording, request: PlanRequest, arm: RobotModel, backe
             if path.length[-1] >= MIN_PHASE_LENGTH_M:
                 waypoints = tuple(tuple(float(v) for v in w) for w in path.waypoints)
                 leg = (dig_base if p.name == DIG_PHASE else base).updated(waypoints=waypoints,
-                                                                          payload_kg=_carried_from(carried, robot, motion, a))
+                                                                          payload_kg=carried.start_kg(a))
                 pieces.append((a, b, path, leg))
         legs.append((p, mass, pieces))
     moving = [leg for _, _, pieces in legs for *_, leg in pieces]
@@ -456,12 +418,7 @@ def _run_energies(robot: RobotModel, motion: RunMotion, rows: slice, carried: Ca
     """Every energy measure of the run over the samples ``rows`` of one phase, with what its last sample
     carries (in the dig, the soil along the phase)."""
     t, q, qd, qdd = motion.t[rows], motion.q[rows], motion.qd[rows], motion.qdd[rows]
-    end = range(len(motion.t))[rows][-1]
-    dig = carried.dig
-    if dig is not None and dig.start <= end < dig.stop and carried.cut is not None:
-        dynamics = dynamics_of(robot, float(carried.payload_kg[end]), carried.cut)
-    else:
-        dynamics = dynamics_of(robot, float(carried.payload_kg[end]))
+    dynamics = carried.dynamics_to(robot, range(len(motion.t))[rows][-1])
     tau = dynamics.inverse_dynamics(q, qd, qdd)
     samples = Samples(t, q, qd, qdd, motion.qddd[rows], tau, 1.0 / float(motion.t[1] - motion.t[0]))
     circuit = robot.pump_circuit

@@ -39,6 +39,8 @@ MIN_CYCLE_SWING_RAD = np.radians(20.0)
 MIN_DUMP_OPENING_RAD = 0.3
 SINGLE_PHASE = "path"
 DIG_PHASE = "dig"
+EMPTY_PHASES = ("return",)
+"""Phases the bucket travels empty (the load was tipped out in the dump)."""
 TURN_WINDOW_S = 0.5
 """How far either side of a rest the way in and the way on are taken (s)."""
 STILL_SPEED = 0.002

@@ -30,6 +30,7 @@ from workbench.model.dynamics import Gravity, RobotDynamics, dynamics_of
 from workbench.model.hydraulic_state import HydraulicState, PumpCircuit, hydraulic_state
 from workbench.model.robot import JointLimits, RobotModel
 from workbench.model.soil import SoilCut
+from workbench.scoring.phases import DIG_PHASE, EMPTY_PHASES, Phase
 
 POLYORDER = 3
 WINDOWS_S = (0.4, 0.2, 0.4, 0.5)
@@ -48,11 +49,51 @@ class Carried:
         dig: the samples of the dig (a slice of the K, a motion in order), or None: there the soil ``cut``
             resists the teeth and the bucket fills from the dig's first sample on top of ``payload_kg``.
         cut: the soil the dig cuts (:class:`~workbench.model.soil.SoilCut`), or None.
+        dig_fill_kg: (D,) the soil in the bucket at each of the dig's D samples (kg), or None.
     """
 
     payload_kg: npt.NDArray[np.float64]
     dig: slice | None = None
     cut: SoilCut | None = None
+    dig_fill_kg: npt.NDArray[np.float64] | None = None
+
+    @classmethod
+    def of(cls, robot: RobotModel, payload_kg: float, q: npt.NDArray[np.float64], phases: list[Phase],
+           cut: SoilCut | None) -> Carried:
+        """What a run of poses q (K, n) in ``phases`` carries: ``payload_kg``; in its dig (a phase ``dig``, with a
+        soil ``cut``) the soil it cuts, after it that payload and the run's own fill; nothing on the way back
+        (:data:`~workbench.scoring.phases.EMPTY_PHASES`, from the sample after the phase's first: that one ends the
+        phase before)."""
+        payload = np.full(len(q), payload_kg)
+        dig = next((p for p in phases if p.name == DIG_PHASE), None)
+        rows = fill = None
+        if dig is not None and cut is not None:
+            rows = slice(dig.start, dig.end + 1)
+            fill = cut.fill_kg(robot, q[rows])
+            payload[dig.end + 1 :] += fill[-1]
+        for p in phases:
+            if p.name in EMPTY_PHASES:
+                payload[p.start + (p.start > 0) : p.end + 1] = 0.0
+        return cls(payload, rows, cut, fill)
+
+    @property
+    def fill_kg(self) -> float | None:
+        """The soil the dig put in the bucket (kg), or None without a dig."""
+        return None if self.dig_fill_kg is None else float(self.dig_fill_kg[-1])
+
+    def start_kg(self, k: int) -> float:
+        """The payload (kg) a stretch of the run from sample ``k`` starts with: in the dig, the payload and the fill
+        so far; elsewhere the stretch's (its next sample's: a phase's first sample ends the one before)."""
+        if self.dig is not None and self.dig_fill_kg is not None and self.dig.start <= k < self.dig.stop:
+            return float(self.payload_kg[k] + self.dig_fill_kg[k - self.dig.start])
+        return float(self.payload_kg[min(k + 1, len(self.payload_kg) - 1)])
+
+    def dynamics_to(self, robot: RobotModel, end: int) -> RobotDynamics:
+        """The inverse dynamics of a phase that ends at sample ``end``, with what that sample carries (in the
+        dig, the soil along the dig, which the phase's rows must then be)."""
+        if self.dig is not None and self.cut is not None and self.dig.start <= end < self.dig.stop:
+            return dynamics_of(robot, float(self.payload_kg[end]), self.cut)
+        return dynamics_of(robot, float(self.payload_kg[end]))
 
     def parts(self, robot: RobotModel) -> list[tuple[npt.NDArray[np.intp], RobotDynamics]]:
         """The samples (indices) and the inverse dynamics that hold for them: the dig's as one motion, the
