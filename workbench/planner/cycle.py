@@ -65,6 +65,11 @@ def leg_names(request: PlanRequest) -> tuple[str, ...]:
     return DIG_LEG_NAMES if request.dig_waypoint is not None else LEG_NAMES
 
 
+def metric_names(request: PlanRequest) -> tuple[str, ...]:
+    """The legs' names as the cycle's metrics and files write them: ``dig``, ``loaded``, ``dump``, ``return``."""
+    return tuple(name.removesuffix(" leg") for name in leg_names(request))
+
+
 def leg_firsts(request: PlanRequest) -> tuple[int, ...]:
     """Each leg's first waypoint (0-based) in the cycle request's waypoints."""
     d = request.dump_waypoint or 0
@@ -249,7 +254,7 @@ def joined(request: PlanRequest, legs: list[PlanOutcome]) -> CycleOutcome:
     pump_j = energies.get("hydraulic_j", math.nan)
     metrics = CycleMetrics(
         cycle_time_s=time_s, leg_times_s=tuple(leg.time_s for leg in legs), payload_kg=loaded,
-        leg_names=tuple(name.removesuffix(" leg") for name in names), passes_per_truck=_passes(request, legs[0], loaded),
+        leg_names=metric_names(request), passes_per_truck=_passes(request, legs[0], loaded),
         tonnes_per_hour=tonnes * 3600.0 / time_s,
         energy_per_tonne=energy / tonnes if tonnes > 0 else None,
         pump_energy_kj_per_tonne=pump_j / 1e3 / tonnes if tonnes > 0 and math.isfinite(pump_j) else None,

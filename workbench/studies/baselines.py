@@ -229,7 +229,7 @@ def manual_baseline(request: PlanRequest, robot: RobotModel, fraction: float = D
     from workbench.model.dynamics import dynamics_of
     from workbench.model.hydraulic_state import hydraulic_state
     from workbench.model.robot import machine_of
-    from workbench.planner.cycle import cycle_legs, leg_names
+    from workbench.planner.cycle import cycle_legs, leg_names, metric_names
     from workbench.planner.objective import MEASURE_KEYS, energy_measures
     from workbench.planner.outcome import CycleMetrics
     from workbench.planner.verify import verify
@@ -260,7 +260,7 @@ def manual_baseline(request: PlanRequest, robot: RobotModel, fraction: float = D
     cycle = None
     if request.dump_waypoint is not None:
         total = sum(leg.time_s for leg in legs)
-        names = tuple(name.removesuffix(" leg") for name, _ in named)
+        names = metric_names(request)
         carried = legs[names.index("loaded")].payload_kg
         tonnes = carried / 1000.0
         energy = sum(leg.energies[key] for leg in legs)
