@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import numpy as np
 from _core import wait_until
 
-from workbench.app.snapshot import LARGEST_CANVAS_JS
+from workbench.app.snapshot import LARGEST_CANVAS_JS, find_chromium
 from workbench.app.workbench import Workbench
 from workbench.task.request import PlanRequest
 
@@ -106,6 +106,15 @@ def scene_canvas(page):
     return page.locator("canvas").nth(page.evaluate(LARGEST_CANVAS_JS)["index"])
 
 
+def dropdown(page, label: str):
+    """The dropdown labelled ``label``, once the page shows it, with the page's notices closed (they cover the
+    panel), as a user finds it."""
+    box = page.get_by_label(label, exact=True)
+    box.wait_for(timeout=WAIT_S * 1000)
+    close_notices(page)
+    return box
+
+
 def choose(page, label: str, option: str) -> None:
     """Open the dropdown labelled ``label`` with a click and click its ``option``, as a user does."""
     page.get_by_label(label, exact=True).click()
@@ -127,3 +136,13 @@ def project(client, point, box) -> tuple[float, float]:
     p = rot.T @ (np.asarray(point, float) - np.asarray(cam.position))
     f = (box["height"] / 2) / np.tan(cam.fov / 2)
     return box["x"] + box["width"] / 2 + f * p[0] / p[2], box["y"] + box["height"] / 2 + f * p[1] / p[2]
+
+
+def skip_without_browser() -> None:
+    """Skip the calling browser-test module, at its import, unless Playwright's Python package and a chromium
+    (Debian's, on PATH) are here to drive a real page."""
+    import pytest
+
+    pytest.importorskip("playwright.sync_api")
+    if find_chromium() is None:
+        pytest.skip("no chromium on PATH", allow_module_level=True)

@@ -17,15 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from workbench.app.snapshot import HIDE_3D_JS, colour_count, find_chromium
-
-pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
 from _app import (
     DURATION,
     WAIT_S,
@@ -36,13 +27,18 @@ from _app import (
     scene_box,
     scene_canvas,
     served,
+    skip_without_browser,
     wait_for,
     workbench_page,
 )
 from _core import wait_until
 
+from workbench.app.snapshot import HIDE_3D_JS, colour_count
 from workbench.outputs.export import FORMAT
 from workbench.task.scenario import load_scenario
+
+pytestmark = pytest.mark.browser
+skip_without_browser()
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "artifacts"

@@ -9,18 +9,21 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-from workbench.app.snapshot import find_chromium
-
-pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
-from _app import WAIT_S, choose, close_notices, duration_text, served, wait_for, workbench_page
+from _app import (
+    WAIT_S,
+    choose,
+    dropdown,
+    duration_text,
+    served,
+    skip_without_browser,
+    wait_for,
+    workbench_page,
+)
 
 from workbench.task.scenario import load_scenario
+
+pytestmark = pytest.mark.browser
+skip_without_browser()
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 
@@ -35,9 +38,7 @@ def app():
 def test_choosing_the_machines_limits_replans_faster_and_back(app):
     server, workbench = app
     with workbench_page(server.get_port()) as page:
-        box = page.get_by_label("Limits", exact=True)
-        box.wait_for(timeout=WAIT_S * 1000)
-        close_notices(page)
+        box = dropdown(page, "Limits")
         assert box.input_value() == "paper"
         wait_for(lambda: duration_text(page) == pytest.approx(workbench.view.duration, abs=0.006), what="the readout")
         paper = duration_text(page)

@@ -14,18 +14,9 @@ from __future__ import annotations
 
 import threading
 
+import numpy as np
 import pytest
-
-from workbench.app.snapshot import find_chromium
-
-pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
-import numpy as np  # noqa: E402
-from _app import (  # noqa: E402
+from _app import (
     WAIT_S,
     client_of,
     close_notices,
@@ -33,13 +24,17 @@ from _app import (  # noqa: E402
     project,
     scene_box,
     served,
+    skip_without_browser,
     wait_for,
     workbench_page,
 )
 
-from workbench.model.robot import load_robot, machine_of  # noqa: E402
-from workbench.planner.pipeline import WarmPlanner  # noqa: E402
-from workbench.task.scenario import load_scenario  # noqa: E402
+from workbench.model.robot import load_robot, machine_of
+from workbench.planner.pipeline import WarmPlanner
+from workbench.task.scenario import load_scenario
+
+pytestmark = pytest.mark.browser
+skip_without_browser()
 
 KEY_DELAY_MS = 80
 """Between two key presses (ms): a quick typist."""

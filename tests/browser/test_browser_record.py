@@ -7,20 +7,14 @@ Run only these: ``pytest -m browser``.
 from __future__ import annotations
 
 import pytest
+from _app import WAIT_S, client_of, close_notices, served, skip_without_browser, wait_for, workbench_page
 
-from workbench.app.snapshot import find_chromium
+from workbench.outputs.text import signed
+from workbench.scoring.recording import parse_recording
+from workbench.task.scenario import load_scenario
 
 pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
-from _app import WAIT_S, client_of, close_notices, served, wait_for, workbench_page  # noqa: E402
-
-from workbench.outputs.text import signed  # noqa: E402
-from workbench.scoring.recording import parse_recording  # noqa: E402
-from workbench.task.scenario import load_scenario  # noqa: E402
+skip_without_browser()
 
 
 @pytest.fixture(scope="module")

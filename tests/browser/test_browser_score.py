@@ -13,25 +13,29 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _app import (
+    WAIT_S,
+    client_of,
+    close_notices,
+    project,
+    scene_box,
+    served,
+    skip_without_browser,
+    wait_for,
+    workbench_page,
+)
+from _core import wait_until
+from PIL import Image
 
-from workbench.app.snapshot import find_chromium
+from workbench.app.scene import CAMERA_LOOK_AT, CAMERA_POSITION
+from workbench.model.kinematics import link_frames
+from workbench.model.robot import MACHINE_JOINT_NAMES
+from workbench.outputs.text import signed
+from workbench.planner.pipeline import plan
+from workbench.task.scenario import load_scenario
 
 pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
-from _app import WAIT_S, client_of, close_notices, project, scene_box, served, wait_for, workbench_page  # noqa: E402
-from _core import wait_until  # noqa: E402
-from PIL import Image  # noqa: E402
-
-from workbench.app.scene import CAMERA_LOOK_AT, CAMERA_POSITION  # noqa: E402
-from workbench.model.kinematics import link_frames  # noqa: E402
-from workbench.model.robot import MACHINE_JOINT_NAMES  # noqa: E402
-from workbench.outputs.text import signed  # noqa: E402
-from workbench.planner.pipeline import plan  # noqa: E402
-from workbench.task.scenario import load_scenario  # noqa: E402
+skip_without_browser()
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "artifacts"
 SLOWER = 3.0

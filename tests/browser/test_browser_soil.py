@@ -8,18 +8,12 @@ Run only these: ``pytest -m browser``.
 from __future__ import annotations
 
 import pytest
+from _app import WAIT_S, choose, dropdown, duration_text, served, skip_without_browser, wait_for, workbench_page
 
-from workbench.app.snapshot import find_chromium
+from workbench.task.scenario import load_scenario
 
 pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
-from _app import WAIT_S, choose, close_notices, duration_text, served, wait_for, workbench_page  # noqa: E402
-
-from workbench.task.scenario import load_scenario  # noqa: E402
+skip_without_browser()
 
 
 @pytest.fixture(scope="module")
@@ -37,9 +31,7 @@ def bucket_torque_share(workbench) -> float:
 def test_a_soil_too_strong_is_refused_and_a_weaker_one_replans(app):
     server, workbench = app
     with workbench_page(server.get_port()) as page:
-        box = page.get_by_label("Soil", exact=True)
-        box.wait_for(timeout=WAIT_S * 1000)
-        close_notices(page)
+        box = dropdown(page, "Soil")
         assert box.input_value() == "loam"
         wait_for(lambda: page.get_by_text("cutting loam").count() >= 1, what="the readout of the loam plan")
         loam_share, loam_time = bucket_torque_share(workbench), workbench.view.duration

@@ -16,16 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from workbench.app.snapshot import find_chromium
-
-pytestmark = pytest.mark.browser
-
-pytest.importorskip("playwright.sync_api")
-if find_chromium() is None:
-    pytest.skip("no chromium on PATH", allow_module_level=True)
-
-from _app import (  # noqa: E402
+from _app import (
     DURATION,
     WAIT_S,
     client_of,
@@ -34,13 +25,17 @@ from _app import (  # noqa: E402
     project,
     scene_box,
     served,
+    skip_without_browser,
     wait_for,
     workbench_page,
 )
 
-from workbench.app.snapshot import CLOSE_NOTICES_JS  # noqa: E402
-from workbench.app.view import task_to_world  # noqa: E402
-from workbench.task.scenario import load_scenario  # noqa: E402
+from workbench.app.snapshot import CLOSE_NOTICES_JS
+from workbench.app.view import task_to_world
+from workbench.task.scenario import load_scenario
+
+pytestmark = pytest.mark.browser
+skip_without_browser()
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "artifacts"
